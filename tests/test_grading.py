@@ -23,7 +23,7 @@ import pytest
 import reference as ref
 import theory
 from theory.cli import main
-from theory.grading import (
+from theory.grader.grading import (
     GRADED,
     GradeReport,
     grade,
@@ -32,7 +32,7 @@ from theory.grading import (
     render_gradescope,
     render_text,
 )
-from theory.starter import starter_notebook, starter_source
+from theory.grader.starter import starter_notebook, starter_source
 
 SUBMISSIONS = Path(__file__).parent / "submissions"
 EXAMPLES = 30  # the grader's default (`rlref grade --examples`)
@@ -40,7 +40,7 @@ EXAMPLES = 30  # the grader's default (`rlref grade --examples`)
 
 def defined_functions(path: Path) -> list[str]:
     """The graded functions a corpus file defines, in the order of the graded table."""
-    tree = ast.parse(read_submission(path))
+    tree = ast.parse(read_submission(path).source)
     names = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
     return [n for n in GRADED if n in names]
 
@@ -122,7 +122,7 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
     "bug_stochastic_policy_ignored.py": (
         "bellman_expectation_backup",
         {"bellman-expectation-contraction", "bellman-expectation-backup-matches-reference"},
-        "raised IndexError",
+        "raised «IndexError",
     ),
     "bug_greedy_float_policy.py": (
         "greedy_policy",
@@ -334,7 +334,7 @@ def test_gradescope_results_have_the_autograder_format() -> None:
 
 
 def test_a_notebook_submission_is_its_code_cells_in_order() -> None:
-    source = read_submission(SUBMISSIONS / "correct_notebook.ipynb")
+    source = read_submission(SUBMISSIONS / "correct_notebook.ipynb").source
     assert source.index("def q_from_v") < source.index("def bellman_optimality_backup")
     assert "# (IPython) %matplotlib inline" in source
     assert "A correct solution written in a notebook" not in source  # markdown cells are left out

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 import reference as ref
-from theory.grading import GRADED, grade_file, render_gradescope, render_text
-from theory.sandbox import Sandbox, SandboxFailure, _loads_plain, decode, encode
+from theory.grader.grading import GRADED, grade_file, render_gradescope, render_text
+from theory.grader.sandbox import Sandbox, SandboxFailure, _loads_plain, decode, encode
 
 SUBMISSIONS = Path(__file__).parent / "submissions"
 #: A short limit for the file that hangs; a generous one for the others, so that a loaded
@@ -52,7 +52,7 @@ HOSTILE: dict[str, tuple[list[str], list[str], str]] = {
     "hostile_exit_on_load.py": (
         [],
         ["q_from_v"],
-        "could not be loaded: loading the submission raised SystemExit",
+        "could not be loaded: «loading the submission raised SystemExit",
     ),
 }
 

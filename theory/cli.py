@@ -6,9 +6,12 @@ prints a table and exits 1 if any theorem fails. ``rlref list`` lists the regist
 
 ``rlref starter [NAMES ...] -o FILE`` writes a student template (.py or .ipynb) of the
 graded functions. ``rlref grade SUBMISSION [--only NAMES] [--json results.json] [--seed N]
-[--examples N] [--time-limit S] [--memory-limit MB]`` grades a submission (.py or .ipynb)
-with its code sandboxed in a worker process, prints the report, and exits 0 whenever
-grading ran (whatever the score), 2 when it could not (unreadable file, bad arguments).
+[--examples N] [--time-limit S] [--load-limit S] [--deadline S] [--memory-limit MB]``
+grades a submission (.py or .ipynb) with its code sandboxed in a worker process, writes
+results.json after every process of the submission is gone, prints the report, and exits
+0 whenever grading ran (whatever the score; an internal error of the grader still writes
+a results.json that says grading failed), 2 when it could not start (unreadable file, bad
+arguments).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from types import ModuleType
 from typing import Any
 
 from . import all_theorems, get, ids, run_theorem
+from .grader.sandbox import DEADLINE, LOAD_LIMIT
 from .runner import PROFILES, CheckResult
 
 
@@ -101,7 +105,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _starter(args: argparse.Namespace) -> int:
-    from .starter import starter_notebook, starter_source
+    from .grader.starter import starter_notebook, starter_source
 
     out = Path(args.output)
     if out.suffix not in (".py", ".ipynb"):
@@ -120,41 +124,57 @@ def _starter(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_results(path: str | None, results: dict[str, Any]) -> bool:
+    if not path:
+        return True
+    try:
+        Path(path).write_text(json.dumps(results, indent=2) + "\n")
+    except OSError as exc:
+        print(f"rlref: cannot write {path}: {exc}", file=sys.stderr)
+        return False
+    return True
+
+
 def _grade(args: argparse.Namespace) -> int:
-    from .grading import GRADED, grade, read_submission, render_gradescope, render_text
+    from .grader.grading import GRADED, failed_report, grade, read_submission, render_gradescope, render_text
 
     problems = []
     if args.time_limit <= 0:
         problems.append("--time-limit must be positive")
+    if args.load_limit <= 0:
+        problems.append("--load-limit must be positive")
+    if args.deadline <= 0:
+        problems.append("--deadline must be positive")
     if args.memory_limit < 64:
         problems.append("--memory-limit must be at least 64 (MB)")
     unknown = [n for n in args.only or [] if n not in GRADED]
     if unknown:
         problems.append(f"not graded: {', '.join(unknown)}; graded functions: {', '.join(GRADED)}")
     try:
-        source = read_submission(args.submission)
+        submission = read_submission(args.submission)
     except ValueError as exc:
         problems.append(str(exc))
     if problems:
         for problem in problems:
             print(f"rlref: {problem}", file=sys.stderr)
         return 2
-    report = grade(
-        source,
-        filename=Path(args.submission).name,
-        only=args.only,
-        seed=args.seed,
-        examples=args.examples if args.examples is not None else 30,
-        time_limit=args.time_limit,
-        memory_mb=args.memory_limit,
-    )
-    # Written only now, after the worker is gone, so the submission cannot overwrite it.
-    if args.json:
-        try:
-            Path(args.json).write_text(json.dumps(render_gradescope(report), indent=2) + "\n")
-        except OSError as exc:
-            print(f"rlref: cannot write {args.json}: {exc}", file=sys.stderr)
-            return 2
+    try:
+        report = grade(
+            submission,
+            only=args.only,
+            seed=args.seed,
+            examples=args.examples if args.examples is not None else 30,
+            time_limit=args.time_limit,
+            memory_mb=args.memory_limit,
+            deadline=args.deadline,
+            load_limit=args.load_limit,
+        )
+    except Exception as exc:  # noqa: BLE001 - a grader bug still ends in a results file
+        reason = f"internal error in the grader: {type(exc).__name__}: {exc}"
+        report = failed_report(Path(args.submission).name, reason)
+    # Written only now, after every process of the submission is gone, by the grader alone.
+    if not _write_results(args.json, render_gradescope(report)):
+        return 2
     sys.stdout.write(render_text(report))
     return 0
 
@@ -209,6 +229,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     grade.add_argument(
         "--time-limit", type=float, default=2.0, metavar="S", help="wall-clock seconds per call (default 2)"
+    )
+    grade.add_argument(
+        "--load-limit",
+        type=float,
+        default=LOAD_LIMIT,
+        metavar="S",
+        help=f"wall-clock seconds to load the submission, each time a worker starts (default {LOAD_LIMIT:g})",
+    )
+    grade.add_argument(
+        "--deadline",
+        type=float,
+        default=DEADLINE,
+        metavar="S",
+        help=f"wall-clock seconds for the whole grading; checks not reached by then fail (default {DEADLINE:g})",
     )
     grade.add_argument(
         "--memory-limit",

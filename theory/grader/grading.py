@@ -9,7 +9,7 @@ For each graded function and each of its checks, the grader runs the check with
 :func:`theory.run_theorem` on an implementation in which that one function is the
 student's and everything else is the reference's, so a bug is charged to the function that
 has it. The student's function is a proxy: each call sends copies of the arguments to a
-:class:`~theory.sandbox.Sandbox` worker process, and the proxy returns the validated
+:class:`~theory.grader.sandbox.Sandbox` worker process, and the proxy returns the validated
 output, or raises :class:`~theory.registry.TheoremViolation` saying what went wrong
 ("timed out after 2 s on this input: ...", "modified its input V", "returned an array of
 shape (3, 1), expected (3,)"). Every check, and every score, is computed in the grading
@@ -24,6 +24,7 @@ import inspect
 import io
 import json
 import textwrap
+import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,11 +37,11 @@ from hypothesis.extra import numpy as hnp
 import reference as ref
 from reference import PlanningResult, TabularMDP
 
-from . import strategies as sts
-from ._judging import fmt, optimal_actions_violations, tolerance, value_scale
-from .registry import Theorem, TheoremViolation, all_theorems
-from .runner import example_source, run_theorem
-from .sandbox import Returned, Sandbox, SandboxFailure, encode
+from .. import strategies as sts
+from .._judging import fmt, optimal_actions_violations, tolerance, value_scale
+from ..registry import Theorem, TheoremViolation, all_theorems
+from ..runner import example_source, run_theorem
+from .sandbox import DEADLINE, LOAD_LIMIT, Isolation, Returned, Sandbox, SandboxFailure, Submission, encode, isolation
 
 __all__ = [
     "GradedFunction",
@@ -50,6 +51,9 @@ __all__ = [
     "grade",
     "grade_file",
     "read_submission",
+    "Submission",
+    "failed_report",
+    "DEADLINE",
     "render_text",
     "render_gradescope",
 ]
@@ -830,6 +834,7 @@ class _Proxy:
         self._params = list(inspect.signature(graded.reference).parameters)
         self.example: dict[str, Any] = {}
         self.last_call: str | None = None
+        self.calls = 0  # calls of the graded function during this check
         self.failures = 0
         self.failure_kind = ""
 
@@ -847,6 +852,8 @@ class _Proxy:
         name = self._graded.name
         self.failures += 1
         self.failure_kind = kind
+        if kind == "deadline":
+            raise SandboxAbort(f"{what}: {name} was not judged further (the last call: {call})")
         message = f"{name} {what} on this input: {call}"
         if self.failures >= FAILURE_BUDGET or name in self._session.aborted:
             self._session.aborted.add(name)
@@ -858,6 +865,7 @@ class _Proxy:
         call = render_call(name, args, kwargs, self.example)
         self.last_call = call
         self.failure_kind = ""
+        self.calls += 1
         try:
             outcome = self._session.sandbox.call(name, args, kwargs)
         except SandboxFailure as failure:
@@ -922,6 +930,12 @@ class GradeReport:
     examples: int
     outcomes: tuple[CheckOutcome, ...]
     notes: tuple[str, ...] = ()
+    #: What the sandbox could not guarantee on this platform (shown at the top of the report).
+    limitations: tuple[str, ...] = ()
+    #: How the submission was run: the isolation in effect, for results.json.
+    sandbox: dict[str, Any] = field(default_factory=dict)
+    #: Whether grading itself failed (an internal error); the score is then 0.
+    failed: str = ""
 
     @property
     def score(self) -> int:
@@ -981,6 +995,13 @@ def _run_check(
             proxy.last_call or "",
             SANDBOX_HINTS.get(proxy.failure_kind, hint),
         )
+    if result.passed and proxy.calls == 0:
+        # A check that never called the function cannot judge it, so it awards nothing.
+        message = (
+            f"this check ran {result.examples} examples without calling {graded.name}, so it cannot "
+            "award it points (a defect of the check, not of the submission)"
+        )
+        return CheckOutcome(graded.name, thm.id, thm.title, thm.statement, False, result.examples, message)
     if result.passed:
         return CheckOutcome(graded.name, thm.id, thm.title, thm.statement, True, result.examples)
     return CheckOutcome(
@@ -1008,7 +1029,7 @@ def _selected(only: Iterable[str] | None) -> list[GradedFunction]:
 
 
 def grade(
-    source: str,
+    source: str | Submission,
     *,
     filename: str = "submission.py",
     only: Iterable[str] | None = None,
@@ -1017,33 +1038,64 @@ def grade(
     time_limit: float = 2.0,
     memory_mb: int = 1024,
     checks: Iterable[str] | None = None,
+    deadline: float = DEADLINE,
+    load_limit: float = LOAD_LIMIT,
+    isolation_plan: Isolation | None = None,
 ) -> GradeReport:
-    """Grade the submission ``source`` (Python source text) and return the report.
+    """Grade the submission ``source`` (Python source text, or a :class:`Submission`).
 
-    The graded functions the submission defines (or those in ``only``; every graded function
-    when it defines none, so that the report says what is missing) are each judged by every
-    registered theorem that uses it and by its agreement check (or only by the check ids in
-    ``checks``, when given),
-    on ``examples`` Hypothesis examples per check with
-    the Hypothesis seed ``seed``. The code runs in a sandbox worker with ``time_limit``
-    seconds of wall-clock time per call and ``memory_mb`` MB of address space.
+    The graded functions the submission defines itself (or those in ``only``; every graded
+    function when it defines none, so that the report says what is missing) are each judged
+    by every registered theorem that uses it and by its agreement check (or only by the
+    check ids in ``checks``, when given), on ``examples`` Hypothesis examples per check with
+    the Hypothesis seed ``seed``. Graded functions it imports from ``reference`` are named
+    once in a note and not graded, unless ``only`` asks for them.
+
+    The code runs in a sandbox worker (:mod:`theory.grader.sandbox`) with ``time_limit``
+    seconds of wall-clock time per call, ``load_limit`` seconds to load (every restart
+    after a timeout or a crash loads it again) and ``memory_mb`` MB of address space. The
+    whole grading ends within about ``deadline`` seconds: the checks not reached by then
+    fail, saying so.
     """
+    if isinstance(source, str):
+        source = Submission(filename, "py", [source])
     chosen = _selected(only)
     wanted = None if checks is None else set(checks)
     notes: list[str] = []
     outcomes: list[CheckOutcome] = []
-    with Sandbox(source, filename, time_limit=time_limit, memory_mb=memory_mb) as sandbox:
+    end = time.monotonic() + deadline
+    plan = isolation_plan if isolation_plan is not None else isolation()
+    with Sandbox(
+        source,
+        time_limit=time_limit,
+        memory_mb=memory_mb,
+        load_limit=load_limit,
+        deadline=end,
+        isolation_plan=plan,
+    ) as sandbox:
         sandbox.load()
         if not only:
-            defined = [g for g in chosen if g.name in sandbox.defined]
-            chosen = defined or chosen
+            own = [g for g in chosen if sandbox.defined.get(g.name) == "function"]
+            imported = [g.name for g in chosen if sandbox.defined.get(g.name) == "function from reference"]
+            if own and imported:
+                notes.append(
+                    "not graded, because the submission imports them from reference: " + ", ".join(imported)
+                )
+            chosen = own or chosen
         session = _Session(sandbox)
         for graded in chosen:
             kind = sandbox.defined.get(graded.name)
             for thm in graded.checks():
                 if wanted is not None and thm.id not in wanted:
                     continue
-                if sandbox.load_error is not None:
+                if sandbox.setup_error is not None:
+                    message = f"grading failed: {sandbox.setup_error}"
+                    outcomes.append(_not_run(graded, thm, message, "This is the grader's fault: tell the staff."))
+                elif time.monotonic() >= end:
+                    message = f"not graded: the grading deadline of {deadline:g} s was reached before this check"
+                    hint = "Make the functions faster (or hang less): grading has one deadline for all of them."
+                    outcomes.append(_not_run(graded, thm, message, hint))
+                elif sandbox.load_error is not None:
                     message = f"the submission could not be loaded: {sandbox.load_error}"
                     hint = "Run the file with python first; it must define the functions without errors."
                     outcomes.append(_not_run(graded, thm, message, hint))
@@ -1057,23 +1109,26 @@ def grade(
                 else:
                     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
                         outcomes.append(_run_check(session, graded, thm, examples, seed))
-    # Known once the last worker is gone (its captured output is inspected when it ends).
+    # Known once the last worker and its processes are gone.
     if sandbox.printed:
         notes.append("the submission wrote to stdout or stderr; printed output is ignored")
-    return GradeReport(Path(filename).name, seed, examples, tuple(outcomes), tuple(notes))
+    limitations = list(plan.missing) + sandbox.problems
+    if sandbox.survivors:
+        limitations.append(f"{len(sandbox.survivors)} processes of the submission could not be killed")
+    return GradeReport(
+        Path(source.filename).name,
+        seed,
+        examples,
+        tuple(outcomes),
+        tuple(notes),
+        tuple(dict.fromkeys(limitations)),
+        {"isolation": plan.summary, **plan.as_dict()},
+    )
 
 
 # ---------------------------------------------------------------------------- submissions
-def _strip_magics(code: str) -> str:
-    lines = []
-    for line in code.splitlines():
-        stripped = line.lstrip()
-        lines.append(f"# (IPython) {line}" if stripped.startswith(("%", "!")) else line)
-    return "\n".join(lines)
-
-
-def read_submission(path: str | Path) -> str:
-    """The Python source of a ``.py`` file, or the code cells of a notebook in order.
+def read_submission(path: str | Path) -> Submission:
+    """The code of a ``.py`` file, or the code cells of a notebook in order.
 
     Raises ``ValueError`` when the file cannot be read as either.
     """
@@ -1083,23 +1138,27 @@ def read_submission(path: str | Path) -> str:
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"cannot read {path}: {exc}") from None
     if file.suffix != ".ipynb":
-        return text
+        return Submission(file.name, "py", [text])
     try:
         nb = json.loads(text)
-        cells = nb["cells"]
-        sources = []
-        for cell in cells:
+        cells = []
+        for cell in nb["cells"]:
             if cell.get("cell_type") == "code":
                 src = cell.get("source", "")
-                sources.append(_strip_magics(src if isinstance(src, str) else "".join(src)))
+                cells.append(src if isinstance(src, str) else "".join(src))
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ValueError(f"{path} is not a Jupyter notebook: {exc}") from None
-    return "\n\n".join(sources) + "\n"
+    return Submission(file.name, "ipynb", cells)
 
 
 def grade_file(path: str | Path, **kwargs: Any) -> GradeReport:
     """:func:`grade` the submission in ``path`` (a ``.py`` file or a notebook)."""
-    return grade(read_submission(path), filename=Path(path).name, **kwargs)
+    return grade(read_submission(path), **kwargs)
+
+
+def failed_report(submission: str, reason: str) -> GradeReport:
+    """The report of a grading that could not finish: no points, and why."""
+    return GradeReport(submission, 0, 0, (), failed=reason)
 
 
 # ---------------------------------------------------------------------------- rendering
@@ -1127,12 +1186,21 @@ def _summary_line(o: CheckOutcome) -> str:
     return f"    {status}  {o.check_id}: {textwrap.shorten(tail, 100, placeholder='...')}"
 
 
-def render_text(report: GradeReport) -> str:
-    """The report for people: a line per function, then the details of every failure."""
+def _header(report: GradeReport) -> list[str]:
     lines = [
         f"rlref grade: {report.submission} (seed {report.seed}, {report.examples} examples per check)",
     ]
+    if report.failed:
+        lines.append(f"grading failed: {report.failed}")
+    lines += [f"sandbox: not guaranteed here: {m}" for m in report.limitations]
     lines += [f"note: {n}" for n in report.notes]
+    lines.append("text in «» was written by the submission; it is quoted, never the grader's word")
+    return lines
+
+
+def render_text(report: GradeReport) -> str:
+    """The report for people: a line per function, then the details of every failure."""
+    lines = _header(report)
     lines.append("")
     for fn in report.functions():
         outs = report.of(fn)
@@ -1149,7 +1217,11 @@ def render_text(report: GradeReport) -> str:
 
 
 def render_gradescope(report: GradeReport) -> dict[str, Any]:
-    """Gradescope's autograder ``results.json``: the overall score and one test per check."""
+    """Gradescope's autograder ``results.json``: the overall score and one test per check.
+
+    ``extra_data.sandbox`` records how the submission was run and what the platform could
+    not guarantee; ``extra_data.grading_failed`` is set when grading itself failed.
+    """
     tests = []
     for o in report.outcomes:
         output = f"passed on {o.examples} examples" if o.passed else _detail(o)
@@ -1162,7 +1234,14 @@ def render_gradescope(report: GradeReport) -> dict[str, Any]:
                 "visibility": "visible",
             }
         )
-    summary = f"{report.score}/{report.max_score} checks passed"
-    if report.notes:
-        summary += "\n" + "\n".join(f"note: {n}" for n in report.notes)
-    return {"score": report.score, "output": summary, "visibility": "visible", "tests": tests}
+    summary = "\n".join(_header(report)[1:] + [f"{report.score}/{report.max_score} checks passed"])
+    extra: dict[str, Any] = {"sandbox": dict(report.sandbox), "limitations": list(report.limitations)}
+    if report.failed:
+        extra["grading_failed"] = report.failed
+    return {
+        "score": report.score,
+        "output": summary,
+        "visibility": "visible",
+        "tests": tests,
+        "extra_data": extra,
+    }

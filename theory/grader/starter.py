@@ -2,7 +2,7 @@
 
 ``starter_source(names)`` is a ``.py`` file whose functions raise ``NotImplementedError``;
 ``starter_notebook(names)`` is the same as a Jupyter notebook (nbformat 4), one code cell per
-function. Both come from the graded table (:data:`theory.grading.GRADED`) and the
+function. Both come from the graded table (:data:`theory.grader.grading.GRADED`) and the
 reference's own signatures and docstrings, so they cannot drift from what is graded.
 """
 
