@@ -245,6 +245,7 @@ CORRECT = [
     "correct_ties_last.py",
     "correct_a_priori_stopping.py",
     "correct_notebook.ipynb",
+    "correct_notebook_jupyter.ipynb",
     "correct_td_and_bandits.py",
 ]
 
