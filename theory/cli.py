@@ -242,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=DEADLINE,
         metavar="S",
-        help=f"wall-clock seconds for the whole grading; checks not reached by then fail (default {DEADLINE:g})",
+        help=f"wall-clock seconds for all of grading; checks not reached then fail (default {DEADLINE:g})",
     )
     grade.add_argument(
         "--memory-limit",

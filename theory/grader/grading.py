@@ -41,7 +41,17 @@ from .. import strategies as sts
 from .._judging import fmt, optimal_actions_violations, tolerance, value_scale
 from ..registry import Theorem, TheoremViolation, all_theorems
 from ..runner import example_source, run_theorem
-from .sandbox import DEADLINE, LOAD_LIMIT, Isolation, Returned, Sandbox, SandboxFailure, Submission, encode, isolation
+from .sandbox import (
+    DEADLINE,
+    LOAD_LIMIT,
+    Isolation,
+    Returned,
+    Sandbox,
+    SandboxFailure,
+    Submission,
+    encode,
+    isolation,
+)
 
 __all__ = [
     "GradedFunction",
@@ -1090,10 +1100,16 @@ def grade(
                     continue
                 if sandbox.setup_error is not None:
                     message = f"grading failed: {sandbox.setup_error}"
-                    outcomes.append(_not_run(graded, thm, message, "This is the grader's fault: tell the staff."))
+                    outcomes.append(
+                        _not_run(graded, thm, message, "This is the grader's fault: tell the staff.")
+                    )
                 elif time.monotonic() >= end:
-                    message = f"not graded: the grading deadline of {deadline:g} s was reached before this check"
-                    hint = "Make the functions faster (or hang less): grading has one deadline for all of them."
+                    message = (
+                        f"not graded: the grading deadline of {deadline:g} s was reached before this check"
+                    )
+                    hint = (
+                        "Make the functions faster (or hang less): grading has one deadline for all of them."
+                    )
                     outcomes.append(_not_run(graded, thm, message, hint))
                 elif sandbox.load_error is not None:
                     message = f"the submission could not be loaded: {sandbox.load_error}"

@@ -573,13 +573,19 @@ class Sandbox:
             if self.deadline is not None and time.monotonic() >= self.deadline:
                 self.load_error = "the grading deadline was reached while the submission was loading"
                 raise SandboxFailure("deadline", self.load_error) from None
-            self.load_error = f"loading the submission took longer than the load limit of {self.load_limit:g} s"
+            self.load_error = (
+                f"loading the submission took longer than the load limit of {self.load_limit:g} s"
+            )
             raise SandboxFailure("start", self.load_error) from None
         except (EOFError, OSError, pickle.UnpicklingError, struct.error):
             code = self._kill()
             self.load_error = f"the submission {_describe_exit(code)} while it was being loaded"
             raise SandboxFailure("start", self.load_error) from None
-        ok = isinstance(reply, tuple) and len(reply) == 3 and reply[0] in ("loaded", "load-error", "setup-error")
+        ok = (
+            isinstance(reply, tuple)
+            and len(reply) == 3
+            and reply[0] in ("loaded", "load-error", "setup-error")
+        )
         if not ok:
             self._kill()
             self.load_error = "the worker sent a malformed reply while loading the submission"
@@ -669,7 +675,9 @@ class Sandbox:
         except TimeoutError:
             self._kill()
             if self.deadline is not None and time.monotonic() >= self.deadline:
-                raise SandboxFailure("deadline", "the grading deadline was reached during this call") from None
+                raise SandboxFailure(
+                    "deadline", "the grading deadline was reached during this call"
+                ) from None
             raise SandboxFailure("timeout", f"timed out after {self.time_limit:g} s") from None
         except (EOFError, OSError, pickle.UnpicklingError, struct.error, ValueError):
             time.sleep(0.05)

@@ -154,7 +154,9 @@ def _check(result: int, what: str) -> None:
         raise OSError(err, f"{what}: {os.strerror(err)}")
 
 
-def _mount(libc: Any, source: str | None, target: str, fstype: str | None, flags: int, data: str = "") -> None:
+def _mount(
+    libc: Any, source: str | None, target: str, fstype: str | None, flags: int, data: str = ""
+) -> None:
     enc = os.fsencode
     result = libc.mount(
         enc(source) if source else None,
@@ -231,7 +233,14 @@ def confine(spec: dict[str, Any]) -> list[str]:  # pragma: no cover - runs in th
         writable = set()
         for cover in sorted(covers):
             scratch = cover in SCRATCH
-            _mount(libc, "tmpfs", cover, "tmpfs", MS_NOSUID | MS_NODEV, "size=64m,mode=1777" if scratch else "size=1m,mode=755")
+            _mount(
+                libc,
+                "tmpfs",
+                cover,
+                "tmpfs",
+                MS_NOSUID | MS_NODEV,
+                "size=64m,mode=1777" if scratch else "size=1m,mode=755",
+            )
             if scratch:
                 writable.add(cover)
             for p in expose:
@@ -310,7 +319,8 @@ def _load(submission: dict[str, Any]) -> tuple[dict[str, Any], set[str]]:  # pra
     config = Config()
     config.HistoryManager.enabled = False
     config.InteractiveShell.colors = "nocolor"
-    class NotebookShell(InteractiveShell):  # type: ignore[misc]
+
+    class NotebookShell(InteractiveShell):
         def enable_gui(self, gui: Any = None) -> None:
             """No event loop to start: figures render inline, as in a Jupyter kernel."""
 
@@ -318,12 +328,13 @@ def _load(submission: dict[str, Any]) -> tuple[dict[str, Any], set[str]]:  # pra
     before = set(shell.user_ns)
     for number, cell in enumerate(cells, 1):
         result = shell.run_cell(cell, store_history=False)
-        exc = result.error_before_exec or result.error_in_exec
-        if exc is not None:
-            if isinstance(exc, SyntaxError):
-                raise LoadError(f"code cell {number} has a syntax error at line {exc.lineno}: {exc.msg}")
-            text = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-            frames = [f for f in traceback.extract_tb(exc.__traceback__) if f.filename.startswith("<ipython")]
+        error = result.error_before_exec or result.error_in_exec
+        if error is not None:
+            if isinstance(error, SyntaxError):
+                raise LoadError(f"code cell {number} has a syntax error at line {error.lineno}: {error.msg}")
+            text = "".join(traceback.format_exception_only(type(error), error)).strip()
+            tb = traceback.extract_tb(error.__traceback__)
+            frames = [f for f in tb if f.filename.startswith("<ipython")]
             line = f" (line {frames[-1].lineno} of the cell)" if frames else ""
             raise LoadError(f"code cell {number} raised {text}{line}")
     return shell.user_ns, before
@@ -427,7 +438,14 @@ def _worker_main(req_fd: int, res_fd: int) -> None:  # pragma: no cover - runs i
             if not callable(fn):
                 raise NameError(f"the submission defines no function {name!r}")
             out = fn(*args, **kwargs)
-            reply = ("ok", encode(out), "", "", [encode(a) for a in args], {k: encode(v) for k, v in kwargs.items()})
+            reply = (
+                "ok",
+                encode(out),
+                "",
+                "",
+                [encode(a) for a in args],
+                {k: encode(v) for k, v in kwargs.items()},
+            )
         except BaseException as exc:  # noqa: BLE001 - a student function may raise anything
             msg = "".join(traceback.format_exception_only(type(exc), exc)).strip()
             if isinstance(exc, SystemExit):
