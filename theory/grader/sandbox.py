@@ -279,7 +279,7 @@ def _plans() -> list[Isolation]:
     ns_missing = _MISSING["ns"].format(why=ns_error or "the namespaced worker could not start")
     if root:
         plans.append(Isolation("", sandbox_uid(), (ns_missing, _MISSING["ns-uid"])))
-    why = not_root if not root else "the sandbox user could not run Python here"
+    why = not_root if not root else "no other user could run the grader's Python"
     plans.append(Isolation("", None, (_MISSING["uid"].format(why=why), ns_missing, _MISSING["escape"])))
     return plans
 
@@ -292,15 +292,19 @@ def isolation() -> Isolation:
     that loads is used. The last plan (the grader's own user, no namespaces) always exists.
     """
     plans = _plans()
-    for plan in plans[:-1]:
-        probe = Sandbox("", "probe.py", isolation_plan=plan, load_limit=60.0)
-        try:
-            probe.load()
-        finally:
-            probe.close()
-        if probe.load_error is None:
-            return plan
-    return plans[-1]
+    failed: list[str] = []
+    for plan in plans:
+        if plan is not plans[-1]:
+            probe = Sandbox("", "probe.py", isolation_plan=plan, load_limit=60.0)
+            try:
+                probe.load()
+            finally:
+                probe.close()
+            if probe.load_error is not None:
+                failed.append(f"a stronger sandbox failed to start here: {probe.load_error}")
+                continue
+        return Isolation(plan.namespaces, plan.uid, plan.missing + tuple(failed))
+    raise AssertionError("unreachable: the last plan is always taken")
 
 
 # ---------------------------------------------------------------------------- processes

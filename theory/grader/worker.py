@@ -23,12 +23,15 @@ unpickles with an unpickler that refuses every global (``theory.grader.sandbox``
 
 from __future__ import annotations
 
+import ctypes
 import os
 import pickle
+import resource
 import select
 import struct
 import sys
 import time
+import traceback
 from typing import Any
 
 #: Attributes read off an object a function returns (a PlanningResult or look-alike).
@@ -141,15 +144,11 @@ SCRATCH = ("/tmp", "/var/tmp", "/dev/shm", "/run/lock")
 
 
 def _libc() -> Any:
-    import ctypes
-
     return ctypes.CDLL(None, use_errno=True)
 
 
 def _check(result: int, what: str) -> None:
     if result != 0:
-        import ctypes
-
         err = ctypes.get_errno()
         raise OSError(err, f"{what}: {os.strerror(err)}")
 
@@ -214,7 +213,6 @@ def confine(spec: dict[str, Any]) -> list[str]:  # pragma: no cover - runs in th
     Then, as in every mode, the process drops to ``spec["uid"]`` (when given), loses every
     capability and the right to gain privileges, and limits its processes.
     """
-    import resource
     import signal
 
     libc = _libc()
@@ -274,8 +272,6 @@ def confine(spec: dict[str, Any]) -> list[str]:  # pragma: no cover - runs in th
         for cap in range(64):
             if libc.prctl(PR_CAPBSET_DROP, cap, 0, 0, 0) != 0:
                 break
-        import ctypes
-
         header = (ctypes.c_uint32 * 2)(0x20080522, 0)  # _LINUX_CAPABILITY_VERSION_3, this thread
         data = (ctypes.c_uint32 * 6)()  # effective, permitted, inheritable: all empty
         _check(libc.capset(header, data), "capset")
@@ -297,8 +293,6 @@ def _load(submission: dict[str, Any]) -> tuple[dict[str, Any], set[str]]:  # pra
     ``!`` commands behave as they do there, and the first cell that raises stops loading.
     Raises :class:`LoadError` with a message for the report.
     """
-    import traceback
-
     filename = submission["filename"]
     cells = submission["cells"]
     if submission["kind"] != "ipynb":
@@ -345,8 +339,6 @@ class LoadError(Exception):
 
 
 def where(exc: BaseException, filename: str) -> str:
-    import traceback
-
     frames = [f for f in traceback.extract_tb(exc.__traceback__) if f.filename == filename]
     return f" (File {filename!r}, line {frames[-1].lineno}, in {frames[-1].name})" if frames else ""
 
@@ -362,16 +354,14 @@ def _worker_main(req_fd: int, res_fd: int) -> None:  # pragma: no cover - runs i
         sys.path[:] = [p for p in sys.path if p not in ("", ".")]
         sys.path.insert(0, config["project_root"])
 
-    import resource
-    import traceback
-
     try:
         import numpy as np
         import scipy.sparse as sp
 
         from reference import TabularMDP
     except ImportError as exc:
-        send(res_fd, ("setup-error", f"the sandbox user cannot import the grader's packages: {exc}", []))
+        last = (str(exc).strip().splitlines() or [type(exc).__name__])[-1][:300]
+        send(res_fd, ("setup-error", f"the sandbox user cannot import the grader's packages: {last}", []))
         return
 
     def vm_bytes() -> int:
