@@ -123,6 +123,26 @@ def _recurrent_zero_states(P_pi: Any, R_pi: np.ndarray) -> np.ndarray:
 ITERATIVE_SOLVERS = {"gmres": spla.gmres, "bicgstab": spla.bicgstab}
 
 
+def _krylov_solve(solver: str, M: Any, b: np.ndarray, rtol: float) -> np.ndarray:
+    """x with M x = b, by the Krylov ``solver`` on the scaled system M y = b / beta, x = beta y.
+
+    beta = ||b||_inf. The scaling matters: BiCGSTAB declares a breakdown when
+    |<r_0, r_k>| < eps^2 (an absolute threshold), which a 1-state MDP with reward 1.2e-38 meets
+    at once; near 1e-300 both solvers see ||b||_2 underflow to 0 and return b, and near 1e300
+    their inner products overflow. If the solver still breaks down (info < 0), does not reach
+    ``rtol`` (info > 0) or returns a non-finite x, the system is solved by
+    ``scipy.sparse.linalg.spsolve`` (an LU factorization) instead.
+    """
+    beta = float(np.max(np.abs(b), initial=0.0))
+    if beta == 0.0:
+        return np.zeros(b.shape)  # M is nonsingular here, so x = 0 exactly
+    with np.errstate(all="ignore"):  # a breakdown may divide 0 by 0 inside scipy; it is caught below
+        y, info = ITERATIVE_SOLVERS[solver](M, b / beta, rtol=rtol, atol=0.0, maxiter=10 * b.size + 100)
+    if info != 0 or not np.all(np.isfinite(y)):
+        y = np.atleast_1d(spla.spsolve(sp.csc_array(M), b / beta))
+    return np.asarray(y, dtype=np.float64) * beta
+
+
 def policy_evaluation(
     mdp: TabularMDP, policy: Any, solver: str = "direct", rtol: float = 1e-12
 ) -> np.ndarray:
@@ -133,7 +153,10 @@ def policy_evaluation(
     ``solver="direct"`` it is solved exactly by ``numpy.linalg.solve`` (dense) or
     ``scipy.sparse.linalg.spsolve`` (sparse); ``"gmres"`` or ``"bicgstab"`` use those Krylov
     solvers of ``scipy.sparse.linalg`` to relative residual ``rtol``, for systems too large
-    to factor.
+    to factor. A Krylov solve runs on the system scaled by ||R_pi||_inf (so that tiny or
+    huge rewards do not trip the solvers' absolute breakdown thresholds), and if it still
+    breaks down or does not converge it falls back to the direct sparse solve
+    (``_krylov_solve``): a valid MDP never makes a solver raise.
 
     Under gamma = 1 the states of zero-reward closed classes (the terminal states) have
     V = 0 and the system is solved on the others; a policy that stays forever among states
@@ -153,10 +176,7 @@ def policy_evaluation(
     if solver in ITERATIVE_SOLVERS:
         P_sub = sp.csr_array(P_pi)[idx][:, idx]
         M = sp.identity(idx.size, format="csr") - gamma * P_sub
-        x, info = ITERATIVE_SOLVERS[solver](M, R_pi[idx], rtol=rtol, atol=0.0, maxiter=10 * idx.size + 100)
-        if info != 0:
-            raise ValueError(f"{solver} did not reach rtol = {rtol} (info = {info}); use solver='direct'")
-        V[idx] = x
+        V[idx] = _krylov_solve(solver, M, R_pi[idx], rtol)
     elif solver != "direct":
         raise ValueError(f"solver must be 'direct', 'gmres' or 'bicgstab', got {solver!r}")
     elif sp.issparse(P_pi):

@@ -114,6 +114,11 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
         {"value-iteration-epsilon-optimal", "bellman-fixed-point", "value-iteration-matches-reference"},
         "> epsilon",
     ),
+    "bug_pins_last_state.py": (
+        "policy_evaluation",
+        {"value-q-consistency", "policy-evaluation-matches-reference"},
+        "expected (the reference) [0., 1.], got [0., 0.]",
+    ),
     "bug_pi_tie_cycle.py": (
         "policy_iteration",
         {"policy-iteration-optimal", "policy-iteration-matches-reference"},
@@ -224,7 +229,10 @@ def test_each_bug_is_caught_with_a_small_counterexample(name: str) -> None:
             k: v for k, v in ns.items() if not k.startswith("__") and k not in ("np", "scipy", "TabularMDP")
         }
         mdps = [v for v in example.values() if isinstance(v, ref.TabularMDP)]
-        assert all(m.n_states <= 3 and m.n_actions <= 3 for m in mdps), o.counterexample
+        # A hang is not shrunk (each try costs a time limit, and two end the check), so its
+        # counterexample is the first input that hung, whatever its size.
+        if name not in HANGS:
+            assert all(m.n_states <= 3 and m.n_actions <= 3 for m in mdps), o.counterexample
         # Pasted back, it reproduces the failure: the theorem's check, run here on the
         # student's function, raises (a violation, or the student's own error). Not for a
         # function that hangs, nor for a mutation, which only the sandbox's copies reveal.

@@ -6,6 +6,19 @@ normalized (the standard construction of the flat Dirichlet), with the weights o
 support set to zero. Every row is a distribution whatever Hypothesis draws, and shrinking
 (u -> 0) leads to small, readable counterexamples: deterministic moves to state 0, zero
 rewards, gamma = 0.
+
+Episodic (gamma = 1) MDPs are built so that every policy is proper. A nonempty set of
+terminal states (absorbing, P_ta(t) = 1 for every a, and zero reward) sits at any indices: a
+random subset of the states plus one drawn index, so there is always one. From every other
+(s, a) the episode ends at once with a drawn probability p_sa in [1/16, 1], split over the
+terminal states by a Dirichlet row built as above; with probability 1 - p_sa it moves by a
+transition row as above (which may also land in a terminal state):
+
+    P_sa = (1 - p_sa) D_sa + p_sa E_sa,   D_sa over all states, E_sa over the terminal ones.
+
+So each step ends the episode with probability at least 1/16 under any policy, the episode
+lasts 16 steps on average at most, and |V^pi| <= 16 * reward_scale. Shrinking leads to a
+single terminal state at index 0 to which every move goes.
 """
 
 from __future__ import annotations
@@ -22,6 +35,8 @@ from reference import TabularMDP
 __all__ = [
     "gammas",
     "transition_rows",
+    "dirichlet_rows",
+    "rewards",
     "mdps",
     "episodic_mdps",
     "value_functions",
@@ -38,16 +53,35 @@ def gammas(max_gamma: float = 0.99) -> st.SearchStrategy[float]:
 
 
 @st.composite
-def transition_rows(draw: Any, S: int, A: int, sparse_support: bool = True) -> np.ndarray:
-    """P of shape (S, A, S): Dirichlet(1) rows over random supports (see the module doc)."""
-    u = draw(hnp.arrays(np.float64, (S, A, S), elements=st.floats(0.0, 1.0, width=32, exclude_max=True)))
+def dirichlet_rows(draw: Any, S: int, A: int, n: int, sparse_support: bool = True) -> np.ndarray:
+    """An (S, A, n) array whose rows [s, a, :] are Dirichlet(1) distributions over random
+    supports of {0, ..., n-1}, each containing one drawn index (see the module doc)."""
+    u = draw(hnp.arrays(np.float64, (S, A, n), elements=st.floats(0.0, 1.0, width=32, exclude_max=True)))
     W = -np.log1p(-u)
     if sparse_support:
-        W *= draw(hnp.arrays(np.bool_, (S, A, S)))
-    succ = draw(hnp.arrays(np.int64, (S, A), elements=st.integers(0, S - 1)))
+        W *= draw(hnp.arrays(np.bool_, (S, A, n)))
+    succ = draw(hnp.arrays(np.int64, (S, A), elements=st.integers(0, n - 1)))
     s_idx, a_idx = np.arange(S)[:, None], np.arange(A)[None, :]
     W[s_idx, a_idx, succ] = np.where(W[s_idx, a_idx, succ] > 0, W[s_idx, a_idx, succ], 1.0)
     return W / W.sum(axis=2, keepdims=True)
+
+
+def transition_rows(S: int, A: int, sparse_support: bool = True) -> st.SearchStrategy[np.ndarray]:
+    """P of shape (S, A, S): Dirichlet(1) rows over random supports (see the module doc)."""
+    return dirichlet_rows(S, A, S, sparse_support)
+
+
+def rewards(S: int, A: int, scale: float = REWARD_SCALE) -> st.SearchStrategy[np.ndarray]:
+    """R of shape (S, A) with entries in [-scale, scale].
+
+    Entries are 32-bit floats (short to print) when scale is a 32-bit float, like the default
+    10; any other positive scale (1e-300, 1.2e-38, 1e300) draws 64-bit floats instead.
+    """
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"the reward scale must be positive and finite, got {scale!r}")
+    if scale <= float(np.finfo(np.float32).max) and float(np.float32(scale)) == scale:
+        return hnp.arrays(np.float64, (S, A), elements=st.floats(-scale, scale, width=32))
+    return hnp.arrays(np.float64, (S, A), elements=st.floats(-scale, scale))
 
 
 def _finish(
@@ -80,7 +114,7 @@ def mdps(
     S = draw(st.integers(min_states, max_states))
     A = draw(st.integers(min_actions, max_actions))
     P = draw(transition_rows(S, A))
-    R = draw(hnp.arrays(np.float64, (S, A), elements=st.floats(-reward_scale, reward_scale, width=32)))
+    R = draw(rewards(S, A, reward_scale))
     if ties and A > 1:
         copies = draw(hnp.arrays(np.int64, (A,), elements=st.integers(0, A - 1)))
         for a in range(A):
@@ -104,23 +138,31 @@ def episodic_mdps(
     max_actions: int = 3,
     sparse: st.SearchStrategy[bool] | None = None,
     reward_scale: float = REWARD_SCALE,
+    min_states: int = 1,
 ) -> TabularMDP:
     """Undiscounted (gamma = 1) episodic MDPs in which every policy is proper.
 
-    The last state is terminal; from every other (s, a) the episode ends with probability
-    at least 1/16 at each step, so every policy terminates with probability 1 and every
-    value is bounded by 16 * reward_scale.
+    One or more terminal (absorbing, zero-reward) states sit at any indices; from every other
+    (s, a) the episode ends with probability at least 1/16 at each step, split over the
+    terminal states (see the module doc). So every policy terminates with probability 1 and
+    every value is bounded by 16 * reward_scale. With S = 1 the only state is terminal.
     """
-    S = draw(st.integers(2, max_states))
+    if not 1 <= min_states <= max_states:
+        raise ValueError(f"need 1 <= min_states <= max_states, got {min_states} and {max_states}")
+    S = draw(st.integers(min_states, max_states))
     A = draw(st.integers(1, max_actions))
-    P = draw(transition_rows(S, A))
+    terminal = draw(hnp.arrays(np.bool_, (S,)))
+    terminal[draw(st.integers(0, S - 1))] = True
+    T = np.flatnonzero(terminal)
+    D = draw(transition_rows(S, A))
+    E = np.zeros((S, A, S))
+    E[:, :, T] = draw(dirichlet_rows(S, A, T.size))
     stop = draw(hnp.arrays(np.float64, (S, A), elements=st.floats(0.0625, 1.0, width=32)))
-    P = (1.0 - stop)[:, :, None] * P
-    P[:, :, S - 1] += stop
-    P[S - 1] = 0.0
-    P[S - 1, :, S - 1] = 1.0
-    R = draw(hnp.arrays(np.float64, (S, A), elements=st.floats(-reward_scale, reward_scale, width=32)))
-    R[S - 1] = 0.0
+    P = (1.0 - stop)[:, :, None] * D + stop[:, :, None] * E
+    P[T] = 0.0
+    P[T, :, T] = 1.0
+    R = draw(rewards(S, A, reward_scale))
+    R[T] = 0.0
     return _finish(draw, P, R, 1.0, st.booleans() if sparse is None else sparse)
 
 
