@@ -19,6 +19,8 @@ import scipy.stats
 import sympy
 from hypothesis import strategies as st
 
+import reference as ref
+
 from . import symbolic_bandits as sb
 from ._judging import call, fmt
 from .registry import TheoremViolation, theorem
@@ -379,7 +381,7 @@ Azuma-Hoeffding margin $\Delta_{\max} \sqrt{T \ln(1/\delta) / (2 \cdot 400)}$,
 $\delta = 10^{-9}$.
 """,
     source=f"{NOTES} (the regret table); {AUER}, section 3; Lattimore and Szepesvari (2020), section 6",
-    uses=("run_bandit", "EpsilonGreedy", "GaussianBandit", "BernoulliBandit"),
+    uses=("EpsilonGreedy",),
     strategy=_eps_examples(),
     chapter="bandits",
 )
@@ -389,8 +391,10 @@ def check_epsilon_greedy_linear_regret(ex: dict[str, Any], impl: Any) -> None:
     gaps = _gaps(means)
     rng = np.random.default_rng(ex["seed"])
     tiled = np.tile(means, (runs, 1))
-    bandit = call(impl, "GaussianBandit", tiled) if ex["gaussian"] else call(impl, "BernoulliBandit", tiled)
-    actions = _played(impl, bandit, call(impl, "EpsilonGreedy", eps), T, rng)
+    # The bound holds whatever the rewards and for any loop that plays the strategy's
+    # choices, so only the strategy is judged: the bandit and the loop are the reference's.
+    bandit = ref.GaussianBandit(tiled) if ex["gaussian"] else ref.BernoulliBandit(tiled)
+    actions = _played(ref, bandit, call(impl, "EpsilonGreedy", eps), T, rng)
     regret = _regret_curves(means, actions)[:, -1].mean()
     # Given the past, E[Delta_{A_t}] >= eps * mean gap; the sum over runs * T steps of
     # Delta_{A_t} minus its conditional means is a martingale with increments in an

@@ -134,12 +134,17 @@ def check_lambda_limits(ex: dict[str, Any], impl: Any) -> None:
     r, d, v = ex["r_t"], ex["discount_t"], ex["v_t"]
     T = r.size
     scale = T * (_sup(v) + _sup(r))
+    target = vector(call(impl, "td_target", r.copy(), d.copy(), v.copy()), T, "td_target")
+    if not _close(target, r + d * v, scale):
+        raise TheoremViolation(f"td_target = {fmt(target)}, but r_t + discount_t v_t = {fmt(r + d * v)}")
     zero = vector(call(impl, "lambda_returns", r.copy(), d.copy(), v.copy(), 0.0), T, "lambda_returns(0)")
-    target = r + d * v
     if not _close(zero, target, scale):
         raise TheoremViolation(f"G^0 = {fmt(zero)} is not the TD(0) target {fmt(target)}")
+    mc = vector(call(impl, "discounted_returns", r.copy(), d.copy(), float(v[-1])), T, "discounted_returns")
+    oracle = _oracle_n_step(r, d, v, T)
+    if not _close(mc, oracle, scale):
+        raise TheoremViolation(f"discounted_returns = {fmt(mc)}, but the returns are {fmt(oracle)}")
     one = vector(call(impl, "lambda_returns", r.copy(), d.copy(), v.copy(), 1.0), T, "lambda_returns(1)")
-    mc = _oracle_n_step(r, d, v, T)
     if not _close(one, mc, scale):
         raise TheoremViolation(f"G^1 = {fmt(one)} is not the Monte Carlo return {fmt(mc)}")
 

@@ -110,12 +110,15 @@ def run_theorem(
     max_examples: int | None = None,
     profile: str | None = None,
     seed_value: int | None = 0,
+    shrink: bool = True,
 ) -> CheckResult:
     """Run one theorem's check on Hypothesis-generated examples and report the outcome.
 
     ``impl`` is the implementation under test (default: the reference). With a fixed
     ``seed_value`` (the default) the same theorem and implementation give the same report;
-    a failure carries the smallest counterexample Hypothesis found, as Python source.
+    a failure carries the smallest counterexample Hypothesis found, as Python source. With
+    ``shrink=False`` the report comes as soon as one example fails, and carries that example
+    unshrunk: for callers that only need to know whether the check can fail.
     """
     load_project_modules()
     thm = get(theorem) if isinstance(theorem, str) else theorem
@@ -137,7 +140,7 @@ def run_theorem(
     test = settings(
         max_examples=n,
         verbosity=Verbosity.quiet,
-        phases=[Phase.explicit, Phase.generate, Phase.shrink],
+        phases=[Phase.explicit, Phase.generate, *([Phase.shrink] if shrink else [])],
         print_blob=False,
         **_COMMON,  # type: ignore[arg-type]
     )(test)

@@ -1,0 +1,253 @@
+"""Every function a theorem names in ``uses`` is one its check exercises, and no other.
+
+The grader awards a student's function a point for every theorem whose ``uses`` names it,
+so a name there is a promise: the check calls that function through the implementation it
+is given (never through ``reference`` directly) and fails when the function is wrong. For
+every registered theorem and every function it uses, the reference with that one function
+replaced must fail the check
+
+(a) when the function raises NotImplementedError, as in a blank starter: the check calls it;
+(b) when the function is wrong: by default it returns the reference's output with every
+    float x turned into x + 1 + |x|. Where that is not meaningful (integer outputs, classes,
+    a loop whose result the checks read only as actions, or a one-sided check, which can
+    catch errors in one direction only, where the perturbation errs on the safe side),
+    :data:`WRONG` gives a plausible buggy version of the function, and :data:`WRONG_FOR`
+    one for a single theorem.
+
+Conversely, (c) the check passes when every public function it does not name raises, so a
+bug in one function is never charged to another.
+
+A check runs with ``shrink=False``: these tests only ask whether it fails, and skipping
+Hypothesis's search for a smaller counterexample keeps the file fast.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+import reference as ref
+import theory
+from reference import BanditResult, BanditState, TabularMDP
+
+THEOREMS = list(theory.all_theorems())
+PAIRS = [(thm, name) for thm in THEOREMS for name in thm.uses]
+PAIR_IDS = [f"{thm.id}:{name}" for thm, name in PAIRS]
+
+#: Examples for (a) and (b): a check that fails stops at its first failing example, so a
+#: generous budget costs nothing unless a check cannot fail.
+MAX_EXAMPLES = 100
+#: Examples for (c), where every check runs its whole budget.
+CONVERSE_EXAMPLES = 20
+
+
+def overlay(**overrides: Any) -> SimpleNamespace:
+    """The reference's public API with some names replaced."""
+    names = {name: getattr(ref, name) for name in ref.__all__}
+    names.update(overrides)
+    return SimpleNamespace(**names)
+
+
+def blank(name: str) -> Callable[..., Any]:
+    """The function of a blank starter."""
+
+    def unwritten(*args: Any, **kwargs: Any) -> Any:
+        raise NotImplementedError(f"{name} is not written")
+
+    return unwritten
+
+
+# ---------------------------------------------------------------- the generic wrong version
+def _is_float(x: Any) -> bool:
+    if isinstance(x, np.ndarray):
+        return bool(np.issubdtype(x.dtype, np.floating))
+    return isinstance(x, (float, np.floating))
+
+
+def perturb(out: Any, name: str) -> Any:
+    """``out`` with every float x turned into x + 1 + |x|: the value arrays of a result
+    dataclass (V and Q, not the policy), each entry of a tuple, the rewards of an MDP."""
+    if isinstance(out, TabularMDP):
+        return TabularMDP(out.P, perturb(out.R, name), out.gamma)
+    if isinstance(out, tuple):
+        return tuple(perturb(x, name) for x in out)
+    if dataclasses.is_dataclass(out) and not isinstance(out, type):
+        values = {f.name: getattr(out, f.name) for f in dataclasses.fields(out)}
+        floats = {k: perturb(v, name) for k, v in values.items() if _is_float(v)}
+        if floats:
+            return dataclasses.replace(out, **floats)
+    if _is_float(out):
+        return out + 1.0 + np.abs(out)
+    raise TypeError(f"no generic perturbation of a {type(out).__name__}: give {name} an entry in WRONG")
+
+
+def perturbed(name: str) -> Callable[..., Any]:
+    """The reference's ``name`` with its output perturbed."""
+    fn = getattr(ref, name)
+    if isinstance(fn, type):
+        raise TypeError(f"{name} is a class, which has no generic wrong version: give it an entry in WRONG")
+
+    def wrong(*args: Any, **kwargs: Any) -> Any:
+        return perturb(fn(*args, **kwargs), name)
+
+    return wrong
+
+
+# ---------------------------------------------------------------- explicit wrong versions
+def greedy_policy_argmin(mdp: TabularMDP, V: Any) -> np.ndarray:
+    """BUG: argmin for argmax, the worst action in every state."""
+    return np.asarray(ref.q_from_v(mdp, V).argmin(axis=1))
+
+
+def epsilon_greedy_never_explores(q: Any, epsilon: float, rng: np.random.Generator) -> Any:
+    """BUG: epsilon ignored, always the first maximizer."""
+    return np.asarray(q, dtype=float).argmax(axis=-1)
+
+
+def max_estimate_averages(q_hat: Any) -> np.ndarray:
+    """BUG: the mean of the estimates over the actions instead of their maximum."""
+    return np.asarray(q_hat, dtype=float).mean(axis=-1)
+
+
+def hoeffding_bound_n_squared(n: Any, epsilon: Any, low: float = 0.0, high: float = 1.0) -> np.ndarray:
+    """BUG: exp(-2 (n eps)^2 / (b - a)^2), the deviation n eps of the sum put in the bound of
+    the mean: far too small a bound."""
+    n_eps = np.asarray(n, dtype=float) * np.asarray(epsilon, dtype=float)
+    return np.exp(-2.0 * n_eps**2 / (high - low) ** 2)
+
+
+@dataclass(frozen=True)
+class BernoulliNextArm(ref.BernoulliBandit):
+    """BUG: off by one arm, pulling arm a pays the reward of arm a + 1 (mod k)."""
+
+    def pull(self, a: Any, rng: np.random.Generator) -> np.ndarray:
+        return super().pull((np.asarray(a) + 1) % self.n_arms, rng)
+
+
+@dataclass(frozen=True)
+class UCBWithoutEstimates(ref.UCB):
+    """BUG: argmax of the bonus c sqrt(ln n / N(a)) alone, the estimate Q(a) forgotten."""
+
+    def select(self, state: BanditState, t: int, rng: np.random.Generator) -> np.ndarray:
+        return super().select(BanditState(np.zeros_like(state.Q), state.N, state.S), t, rng)
+
+
+@dataclass(frozen=True)
+class EpsilonGreedyDecaying(ref.EpsilonGreedy):
+    """BUG: the constant epsilon divided by t, as if a decreasing schedule were asked for."""
+
+    def select(self, state: BanditState, t: int, rng: np.random.Generator) -> np.ndarray:
+        return np.asarray(ref.sample(ref.epsilon_greedy_probs(state.Q, self.epsilon_at(t) / t), rng))
+
+
+@dataclass(frozen=True)
+class ThompsonSwapped(ref.ThompsonBeta):
+    """BUG: successes and failures swapped, theta ~ Beta(a0 + N - S, b0 + S)."""
+
+    def select(self, state: BanditState, t: int, rng: np.random.Generator) -> np.ndarray:
+        theta = rng.beta(self.a0 + state.N - state.S, self.b0 + state.S)
+        return np.asarray(ref.sample(ref.greedy_probs(theta), rng))
+
+
+def run_bandit_without_updates(bandit: Any, strategy: Any, steps: int, rng: np.random.Generator) -> Any:
+    """BUG: the estimates are never updated: the strategy sees Q = q0 and N = S = 0 at every step."""
+    runs, k = bandit.means.shape
+    state = BanditState(np.full((runs, k), float(strategy.q0)), np.zeros((runs, k)), np.zeros((runs, k)))
+    rewards, actions = np.empty((runs, steps)), np.empty((runs, steps), dtype=np.int64)
+    for t in range(1, steps + 1):
+        actions[:, t - 1] = strategy.select(state, t, rng)
+        rewards[:, t - 1] = bandit.pull(actions[:, t - 1], rng)
+    best = bandit.means == bandit.means.max(axis=1, keepdims=True)
+    return BanditResult(
+        rewards=rewards,
+        actions=actions,
+        optimal=np.take_along_axis(best, actions, axis=1),
+        pseudo_regret=ref.pseudo_regret(bandit.means, actions),
+        regret=ref.realized_regret(bandit.means, rewards),
+        Q=state.Q,
+        N=state.N,
+    )
+
+
+def backup_with_sign_error(mdp: TabularMDP, V: Any) -> np.ndarray:
+    """BUG: max_a [R(s, a) - gamma sum_s' P_sa(s') V(s')], the discounted term subtracted."""
+    discounted = ref.q_from_v(mdp, V) - mdp.R
+    return np.asarray((mdp.R - discounted).max(axis=1))
+
+
+def expectation_backup_with_sign_error(mdp: TabularMDP, V: Any, policy: Any) -> np.ndarray:
+    """BUG: sum_a pi(a|s) [R(s, a) - gamma sum_s' P_sa(s') V(s')], the discounted term subtracted."""
+    discounted = ref.q_from_v(mdp, V) - mdp.R
+    return np.asarray(np.einsum("sa,sa->s", ref.policy_matrix(mdp, policy), mdp.R - discounted))
+
+
+#: The wrong version of a function, where perturbing the reference's output is not
+#: meaningful: it returns integers, it is a class, the checks read only its actions, or
+#: the perturbation errs on the safe side of a one-sided check.
+WRONG: dict[str, Callable[..., Any]] = {
+    "greedy_policy": greedy_policy_argmin,
+    "epsilon_greedy": epsilon_greedy_never_explores,
+    # The perturbation raises the single estimator, which maximization-bias bounds from below.
+    "max_estimate": max_estimate_averages,
+    # The perturbation loosens the bound, which hoeffding-inequality only bounds from below.
+    "hoeffding_bound": hoeffding_bound_n_squared,
+    "BernoulliBandit": BernoulliNextArm,
+    "UCB": UCBWithoutEstimates,
+    "EpsilonGreedy": EpsilonGreedyDecaying,
+    "ThompsonBeta": ThompsonSwapped,
+    "run_bandit": run_bandit_without_updates,
+}
+
+#: The wrong version of a function for one theorem, whose check is one-sided and on whose
+#: safe side the function's usual wrong version errs.
+WRONG_FOR: dict[tuple[str, str], Callable[..., Any]] = {
+    # x + 1 + |x| is nondecreasing, so the perturbed backups are still monotone.
+    ("bellman-monotonicity", "bellman_optimality_backup"): backup_with_sign_error,
+    ("bellman-monotonicity", "bellman_expectation_backup"): expectation_backup_with_sign_error,
+}
+
+
+def wrong_version(theorem_id: str, name: str) -> Callable[..., Any]:
+    return WRONG_FOR.get((theorem_id, name)) or WRONG.get(name) or perturbed(name)
+
+
+# ---------------------------------------------------------------- the tests
+@pytest.mark.parametrize(("thm", "name"), PAIRS, ids=PAIR_IDS)
+def test_check_calls_the_function(thm: theory.Theorem, name: str) -> None:
+    impl = overlay(**{name: blank(name)})
+    result = theory.run_theorem(thm, impl, max_examples=MAX_EXAMPLES, seed_value=0, shrink=False)
+    assert not result.passed, (
+        f"{thm.id} lists {name} in uses, but passes {result.examples} examples when {name} raises "
+        f"NotImplementedError: its check never calls impl.{name}"
+    )
+    assert f"NotImplementedError: {name} is not written" in str(result.error), result.error
+
+
+@pytest.mark.parametrize(("thm", "name"), PAIRS, ids=PAIR_IDS)
+def test_check_catches_a_wrong_function(thm: theory.Theorem, name: str) -> None:
+    wrong = wrong_version(thm.id, name)
+    impl = overlay(**{name: wrong})
+    result = theory.run_theorem(thm, impl, max_examples=MAX_EXAMPLES, seed_value=0, shrink=False)
+    assert not result.passed, (
+        f"{thm.id} lists {name} in uses, but passes {result.examples} examples with a wrong {name} "
+        f"({(wrong.__doc__ or 'the output perturbed').strip()})"
+    )
+
+
+@pytest.mark.parametrize("thm", THEOREMS, ids=[t.id for t in THEOREMS])
+def test_check_calls_only_the_functions_it_uses(thm: theory.Theorem) -> None:
+    impl = overlay(**{name: blank(name) for name in ref.__all__ if name not in thm.uses})
+    result = theory.run_theorem(thm, impl, max_examples=CONVERSE_EXAMPLES, seed_value=0, shrink=False)
+    assert result.passed, f"{thm.id} calls a function it does not list in uses: {result.error}"
+
+
+def test_every_wrong_version_is_used() -> None:
+    used = {name for _, name in PAIRS}
+    assert set(WRONG) <= used, f"WRONG has entries no theorem uses: {sorted(set(WRONG) - used)}"
+    assert set(WRONG_FOR) <= {(thm.id, name) for thm, name in PAIRS}
