@@ -336,7 +336,9 @@ def test_a_platform_without_isolation_says_so_at_the_top_and_in_the_results() ->
 def test_full_isolation_promises_everything_and_says_so() -> None:
     report = grade(Q_FROM_V, only=["q_from_v"], examples=3)
     assert report.limitations == ()
-    assert "not guaranteed" not in render_text(report)
+    text = render_text(report)
+    assert "not guaranteed" not in text
+    assert "sandbox: the submission runs as a user of its own, in its own PID, mount, network" in text
     sandbox = render_gradescope(report)["extra_data"]["sandbox"]
     assert sandbox["namespaces"] == "root" and sandbox["uid"] == FULL.uid
 

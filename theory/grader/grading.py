@@ -1208,6 +1208,8 @@ def _header(report: GradeReport) -> list[str]:
     ]
     if report.failed:
         lines.append(f"grading failed: {report.failed}")
+    if report.sandbox.get("isolation"):
+        lines.append(f"sandbox: {report.sandbox['isolation']}")
     lines += [f"sandbox: not guaranteed here: {m}" for m in report.limitations]
     lines += [f"note: {n}" for n in report.notes]
     lines.append("text in «» was written by the submission; it is quoted, never the grader's word")

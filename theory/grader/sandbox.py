@@ -209,11 +209,10 @@ class Isolation:
 
     @property
     def summary(self) -> str:
-        parts = []
-        parts.append(f"user id {self.uid}" if self.uid is not None else "the grader's own user")
-        if self.namespaces:
-            parts.append("its own PID, mount, network and IPC namespaces")
-        return "the submission runs as " + ", in ".join(parts)
+        """How the submission runs, in words (without the user id, so reports stay equal)."""
+        who = "a user of its own" if self.uid is not None else "the grader's own user"
+        where = ", in its own PID, mount, network and IPC namespaces" if self.namespaces else ""
+        return f"the submission runs as {who}{where}"
 
     def as_dict(self) -> dict[str, Any]:
         return {"namespaces": self.namespaces, "uid": self.uid, "missing": list(self.missing)}
