@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numbers
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,9 @@ __all__ = [
     "constant_schedule",
     "linear_schedule",
     "inverse_schedule",
+    "ConstantSchedule",
+    "LinearSchedule",
+    "InverseSchedule",
 ]
 
 
@@ -129,20 +133,56 @@ def epsilon_greedy(q: Any, epsilon: float, rng: np.random.Generator) -> Any:
 Schedule = Callable[[int], float]
 
 
+# A schedule is a small frozen dataclass that is called like a function: plain data, so it
+# can be compared, printed as Python, and sent to the grader's sandbox worker.
+@dataclass(frozen=True)
+class ConstantSchedule:
+    """t -> value."""
+
+    value: float
+
+    def __call__(self, t: int) -> float:
+        return float(self.value)
+
+
+@dataclass(frozen=True)
+class LinearSchedule:
+    """t -> start + (end - start) min(t, steps) / steps: linear decay, then constant."""
+
+    start: float
+    end: float
+    steps: int
+
+    def __call__(self, t: int) -> float:
+        return float(self.start + (self.end - self.start) * min(max(t, 0), self.steps) / self.steps)
+
+
+@dataclass(frozen=True)
+class InverseSchedule:
+    """t -> min(1, scale / (t + offset)): the decreasing epsilon_t ~ 1/t of GLIE exploration,
+    and with scale = offset = 1 the Robbins-Monro step size 1/(t + 1)."""
+
+    scale: float
+    offset: float
+
+    def __call__(self, t: int) -> float:
+        return float(min(1.0, self.scale / (max(t, 0) + self.offset)))
+
+
 def constant_schedule(value: float) -> Schedule:
     """t -> value."""
-    return lambda t: float(value)
+    return ConstantSchedule(float(value))
 
 
 def linear_schedule(start: float, end: float, steps: int) -> Schedule:
     """t -> start + (end - start) min(t, steps) / steps: linear decay, then constant."""
     if steps < 1:
         raise ValueError(f"steps must be at least 1, got {steps!r}")
-    return lambda t: float(start + (end - start) * min(max(t, 0), steps) / steps)
+    return LinearSchedule(float(start), float(end), int(steps))
 
 
 def inverse_schedule(scale: float = 1.0, offset: float = 1.0) -> Schedule:
     """t -> scale / (t + offset): the decreasing epsilon_t ~ 1/t of GLIE exploration."""
     if not offset > 0:
         raise ValueError(f"offset must be positive, got {offset!r}")
-    return lambda t: float(min(1.0, scale / (max(t, 0) + offset)))
+    return InverseSchedule(float(scale), float(offset))

@@ -894,7 +894,7 @@ class _Proxy:
         afters = list(outcome.args_after) + [outcome.kwargs_after.get(k) for k in kwargs]
         for arg_name, original, after in zip(names, originals, afters, strict=True):
             before = encode(original)
-            if before == after:
+            if before == after or before[0] == "rng":  # drawing from an rng is its use
                 continue
             if before[0] == "mdp" and isinstance(after, tuple) and after[:1] == ("mdp",):
                 changed = [

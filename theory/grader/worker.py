@@ -34,8 +34,19 @@ import time
 import traceback
 from typing import Any
 
-#: Attributes read off an object a function returns (a PlanningResult or look-alike).
-RESULT_FIELDS = ("V", "policy", "Q", "iterations", "residuals")
+#: Attributes read off an object a function returns (a PlanningResult, ControlResult or
+#: PredictionResult, or a look-alike).
+RESULT_FIELDS = (
+    "V",
+    "policy",
+    "Q",
+    "iterations",
+    "residuals",
+    "history",
+    "episode_returns",
+    "episode_lengths",
+    "initial_actions",
+)
 
 
 # ---------------------------------------------------------------------------- plain encoding
@@ -59,6 +70,14 @@ def encode(x: Any, depth: int = 0) -> Any:
         if x.dtype.kind not in "biuf":
             return ("bad", f"an array of dtype {x.dtype}")
         return ("nd", x.dtype.str, tuple(int(n) for n in x.shape), x.tobytes())
+    if isinstance(x, np.random.Generator):
+        # Its state, not its stream: a function may draw from it, so it is never compared.
+        return ("rng", type(x.bit_generator).__name__, encode(x.bit_generator.state, depth + 1))
+    if type(x).__name__ == "TabularEnv":
+        fields = (x.P, x.R_sas, x.initial, x.terminal, x.gamma)
+        return ("env", *(encode(f, depth + 1) for f in fields))
+    if type(x).__name__ in ("ConstantSchedule", "LinearSchedule", "InverseSchedule"):
+        return ("schedule", type(x).__name__, encode(dict(vars(x)), depth + 1))
     if type(x).__name__ == "TabularMDP":
         return ("mdp", encode(x.P, depth + 1), encode(x.R, depth + 1), encode(x.gamma, depth + 1))
     if hasattr(x, "tocsr") and hasattr(x, "shape"):
@@ -358,7 +377,8 @@ def _worker_main(req_fd: int, res_fd: int) -> None:  # pragma: no cover - runs i
         import numpy as np
         import scipy.sparse as sp
 
-        from reference import TabularMDP
+        from reference import TabularMDP, exploration
+        from reference.envs import TabularEnv
     except ImportError as exc:
         last = (str(exc).strip().splitlines() or [type(exc).__name__])[-1][:300]
         send(res_fd, ("setup-error", f"the sandbox user cannot import the grader's packages: {last}", []))
@@ -385,6 +405,14 @@ def _worker_main(req_fd: int, res_fd: int) -> None:  # pragma: no cover - runs i
             return sp.csr_array((data, indices, indptr), shape=x[4])
         if tag == "mdp":
             return TabularMDP(rebuild(x[1]), rebuild(x[2]), rebuild(x[3]))
+        if tag == "env":
+            return TabularEnv(*(rebuild(f) for f in x[1:6]))
+        if tag == "rng":
+            rng = np.random.Generator(getattr(np.random, x[1])())
+            rng.bit_generator.state = rebuild(x[2])
+            return rng
+        if tag == "schedule":
+            return getattr(exploration, x[1])(**rebuild(x[2]))
         if tag in ("list", "tuple"):
             items = [rebuild(v) for v in x[1]]
             return items if tag == "list" else tuple(items)
