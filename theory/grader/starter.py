@@ -14,7 +14,7 @@ import textwrap
 from collections.abc import Iterable
 from typing import Any
 
-from .grading import GradedFunction, _selected
+from .table import GradedFunction, selected
 
 __all__ = ["starter_source", "starter_notebook", "function_stub"]
 
@@ -78,7 +78,7 @@ def _checks(chosen: list[GradedFunction]) -> str:
 
 def starter_source(names: Iterable[str] | None = None) -> str:
     """A ``.py`` student template for the graded functions ``names`` (default: all)."""
-    chosen = _selected(names)
+    chosen = selected(names)
     head = HEADER.format(names=", ".join(g.name for g in chosen), checks=_checks(chosen))
     stubs = "\n\n".join(function_stub(g) for g in chosen)
     return f"{head}\n\n{IMPORTS}\n\n\n{stubs}"
@@ -86,7 +86,7 @@ def starter_source(names: Iterable[str] | None = None) -> str:
 
 def starter_notebook(names: Iterable[str] | None = None) -> str:
     """The same template as a Jupyter notebook (nbformat 4.4 JSON)."""
-    chosen = _selected(names)
+    chosen = selected(names)
     intro = HEADER.format(names=", ".join(g.name for g in chosen), checks=_checks(chosen)).strip('"')
 
     def lines(text: str) -> list[str]:

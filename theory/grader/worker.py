@@ -74,8 +74,8 @@ def encode(x: Any, depth: int = 0) -> Any:
         # Its state, not its stream: a function may draw from it, so it is never compared.
         return ("rng", type(x.bit_generator).__name__, encode(x.bit_generator.state, depth + 1))
     if type(x).__name__ == "TabularEnv":
-        fields = (x.P, x.R_sas, x.initial, x.terminal, x.gamma)
-        return ("env", *(encode(f, depth + 1) for f in fields))
+        model = (x.P, x.R_sas, x.initial, x.terminal, x.gamma)
+        return ("env", *(encode(f, depth + 1) for f in model))
     if type(x).__name__ in ("ConstantSchedule", "LinearSchedule", "InverseSchedule"):
         return ("schedule", type(x).__name__, encode(dict(vars(x)), depth + 1))
     if type(x).__name__ == "TabularMDP":

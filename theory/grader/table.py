@@ -1,0 +1,756 @@
+"""The graded set: one row per graded function, with what it must return and how it agrees.
+
+:data:`GRADED` is the table the grader, the starter templates and the book read. A row has
+the function's name (it must be exported from ``reference``), a line saying what it returns,
+an output validator (which turns what came back from the sandbox into the reference's own
+type, or raises :class:`~theory.registry.TheoremViolation` saying what is wrong), and an
+agreement check with its Hypothesis strategy. The theorems that judge a row come from the
+registry: every theorem that uses the function, and only graded functions, joins the row.
+Hints, shown under a failed check, are keyed by "function:check id" or by check id.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+import reference as ref
+from reference import PlanningResult, TabularMDP
+
+from .. import strategies as sts
+from .._judging import fmt, optimal_actions_violations, tolerance, value_scale
+from ..registry import Theorem, TheoremViolation, all_theorems
+from .sandbox import Returned
+
+__all__ = [
+    "GradedFunction",
+    "GRADED",
+    "HINTS",
+    "SANDBOX_HINTS",
+    "array_output",
+    "values_output",
+    "q_output",
+    "policy_output",
+    "planning_output",
+    "selected",
+]
+
+
+# ---------------------------------------------------------------------------- validators
+def _real_array(value: Any, what: str) -> np.ndarray:
+    if isinstance(value, Returned):
+        raise TheoremViolation(f"{what} is {value.type_name}, not an array")
+    if value is None:
+        raise TheoremViolation(f"{what} is None (did the function forget to return?)")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        raise TheoremViolation(f"{what} is not an array of numbers: {value!r}") from None
+    if arr.dtype.kind not in "iuf":
+        raise TheoremViolation(f"{what} must hold real numbers, got dtype {arr.dtype}")
+    return arr
+
+
+def _finite(arr: np.ndarray, what: str) -> np.ndarray:
+    if not np.all(np.isfinite(arr)):
+        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise TheoremViolation(f"{what} is not finite at index {idx}: {fmt(arr)}")
+    return arr
+
+
+def array_output(value: Any, args: dict[str, Any], what: str) -> np.ndarray:
+    """A finite real array (or number): the output of a graded function of arrays.
+
+    Its shape is judged by the agreement check, which compares it with the reference's."""
+    return _finite(np.asarray(_real_array(value, what), dtype=float), what)
+
+
+def values_output(value: Any, mdp: TabularMDP, what: str) -> np.ndarray:
+    """A value function: real numbers, shape (S,), finite."""
+    arr = _real_array(value, what)
+    if arr.shape != (mdp.n_states,):
+        raise TheoremViolation(f"{what} has shape {arr.shape}, expected (S,) = ({mdp.n_states},)")
+    return _finite(arr.astype(float), what)
+
+
+def q_output(value: Any, mdp: TabularMDP, what: str) -> np.ndarray:
+    """An action-value function: real numbers, shape (S, A), finite."""
+    arr = _real_array(value, what)
+    shape = (mdp.n_states, mdp.n_actions)
+    if arr.shape != shape:
+        raise TheoremViolation(f"{what} has shape {arr.shape}, expected (S, A) = {shape}")
+    return _finite(arr.astype(float), what)
+
+
+def policy_output(value: Any, mdp: TabularMDP, what: str) -> np.ndarray:
+    """A deterministic policy: integers in 0..A-1, shape (S,)."""
+    arr = _real_array(value, what)
+    if arr.dtype.kind not in "iu":
+        raise TheoremViolation(
+            f"{what} has dtype {arr.dtype}; a deterministic policy is an integer array "
+            "(np.argmax returns one; np.zeros(S, dtype=int) makes one)"
+        )
+    if arr.shape != (mdp.n_states,):
+        raise TheoremViolation(f"{what} has shape {arr.shape}, expected (S,) = ({mdp.n_states},)")
+    bad = np.flatnonzero((arr < 0) | (arr >= mdp.n_actions))
+    if bad.size:
+        raise TheoremViolation(
+            f"{what}[{int(bad[0])}] = {int(arr[bad[0]])} is not an action in 0..{mdp.n_actions - 1}"
+        )
+    return arr.astype(np.int64)
+
+
+def planning_output(value: Any, mdp: TabularMDP, what: str) -> PlanningResult:
+    """A PlanningResult (or look-alike) with V (S,), policy (S,) ints, Q (S, A), iterations."""
+    if not isinstance(value, Returned) or value.type_name.startswith("<"):
+        kind = value.type_name.strip("<>") if isinstance(value, Returned) else f"a {type(value).__name__}"
+        raise TheoremViolation(
+            f"{what} is {kind}; expected a PlanningResult(V=..., policy=..., Q=..., iterations=...)"
+        )
+    missing = [f for f in ("V", "policy", "Q", "iterations") if f not in value.fields]
+    if missing:
+        raise TheoremViolation(f"{what} ({value.type_name}) has no {', '.join(missing)}")
+    V = values_output(value.fields["V"], mdp, f"{what}.V")
+    policy = policy_output(value.fields["policy"], mdp, f"{what}.policy")
+    Q = q_output(value.fields["Q"], mdp, f"{what}.Q")
+    iterations = value.fields["iterations"]
+    if type(iterations) is not int or iterations < 0:
+        raise TheoremViolation(f"{what}.iterations must be a nonnegative int, got {iterations!r}")
+    residuals = value.fields.get("residuals")
+    res = np.asarray(residuals, dtype=float) if isinstance(residuals, np.ndarray) else np.empty(0)
+    return PlanningResult(V=V, policy=policy, Q=Q, iterations=iterations, residuals=res)
+
+
+Validator = Callable[[Any, Any, str], Any]  # (value, the MDP or the named arguments, what)
+
+
+# ---------------------------------------------------------------------------- agreement checks
+def _sup(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x), initial=0.0))
+
+
+def _close(got: np.ndarray, want: np.ndarray, tol: float, what: str) -> None:
+    err = _sup(got - want)
+    if err > tol:
+        idx = tuple(int(i) for i in np.unravel_index(int(np.argmax(np.abs(got - want))), want.shape))
+        raise TheoremViolation(
+            f"{what}: expected (the reference) {fmt(want)}, got {fmt(got)}; they differ by "
+            f"{err:.3g} at index {idx} (tolerance {tol:.3g})"
+        )
+
+
+def _any_mdp() -> st.SearchStrategy[TabularMDP]:
+    return st.one_of(sts.mdps(absorbing=True), sts.mdps(ties=True), sts.episodic_mdps())
+
+
+def _planning_mdp() -> st.SearchStrategy[TabularMDP]:
+    return st.one_of(
+        sts.mdps(ties=True, absorbing=True),
+        sts.mdps(gamma=st.floats(0.9, 0.99)),
+        sts.episodic_mdps(),
+    )
+
+
+@st.composite
+def _mdp_values(draw: Any, with_policy: bool = False, ties: bool = False) -> dict[str, Any]:
+    mdp = draw(sts.mdps(ties=True, absorbing=True) if ties else _any_mdp())
+    ex: dict[str, Any] = {"mdp": mdp, "V": draw(sts.value_functions(mdp.n_states))}
+    if with_policy:
+        ex["policy"] = draw(sts.policies(mdp))
+    return ex
+
+
+@st.composite
+def _mdp_policy(draw: Any) -> dict[str, Any]:
+    mdp = draw(_any_mdp())
+    return {"mdp": mdp, "policy": draw(sts.policies(mdp))}
+
+
+@st.composite
+def _mdp_policy_tol_v0(draw: Any) -> dict[str, Any]:
+    mdp = draw(sts.mdps(gamma=sts.gammas(0.95), absorbing=draw(st.booleans())))
+    ex: dict[str, Any] = {"mdp": mdp, "policy": draw(sts.policies(mdp))}
+    ex["tol"] = draw(st.floats(1e-6, 0.1)) * (1.0 + value_scale(mdp))
+    ex["V0"] = draw(st.one_of(st.none(), sts.value_functions(mdp.n_states)))
+    return ex
+
+
+@st.composite
+def _planning_tol_v0(draw: Any) -> dict[str, Any]:
+    mdp = draw(_planning_mdp())
+    # A coarse tolerance, relative to the scale of the values: the stopping rule and the
+    # policy read off the last sweep both matter then.
+    tol = draw(st.floats(1e-3, 0.5)) * (1.0 + value_scale(mdp))
+    V0 = draw(st.one_of(st.none(), sts.value_functions(mdp.n_states)))
+    if V0 is not None and mdp.gamma == 1.0:
+        # Under gamma = 1 a terminal state keeps whatever value V0 gives it (T maps V(s) to
+        # 0 + V(s) there), so V* is the limit only from a V0 that is 0 on terminal states.
+        V0 = np.where(mdp.absorbing_states(), 0.0, V0)
+    return {"mdp": mdp, "tol": tol, "V0": V0}
+
+
+@st.composite
+def _planning_policy0(draw: Any) -> dict[str, Any]:
+    mdp = draw(_planning_mdp())
+    return {"mdp": mdp, "policy0": draw(st.one_of(st.none(), sts.deterministic_policies(mdp)))}
+
+
+def _backup_tol(want: np.ndarray) -> float:
+    return 1e-9 * (1.0 + _sup(want))
+
+
+def _agree_q_from_v(ex: dict[str, Any], impl: Any) -> None:
+    mdp, V = ex["mdp"], ex["V"]
+    want = ref.q_from_v(mdp, V)
+    _close(impl.q_from_v(mdp, V.copy()), want, _backup_tol(want), "q_from_v(mdp, V)")
+
+
+def _agree_optimality_backup(ex: dict[str, Any], impl: Any) -> None:
+    mdp, V = ex["mdp"], ex["V"]
+    want = ref.bellman_optimality_backup(mdp, V)
+    got = impl.bellman_optimality_backup(mdp, V.copy())
+    _close(got, want, _backup_tol(want), "bellman_optimality_backup(mdp, V)")
+
+
+def _agree_expectation_backup(ex: dict[str, Any], impl: Any) -> None:
+    mdp, V, pi = ex["mdp"], ex["V"], ex["policy"]
+    want = ref.bellman_expectation_backup(mdp, V, pi)
+    got = impl.bellman_expectation_backup(mdp, V.copy(), pi.copy())
+    _close(got, want, _backup_tol(want), "bellman_expectation_backup(mdp, V, policy)")
+
+
+def _greedy_ok(mdp: TabularMDP, policy: np.ndarray, Q: np.ndarray, tol: float, what: str) -> None:
+    bad = optimal_actions_violations(mdp, policy, Q, tol)
+    if bad.size:
+        s = int(bad[0])
+        raise TheoremViolation(
+            f"{what} takes action {policy[s]} in state {s}, but Q({s}, .) = {fmt(Q[s])}: "
+            f"the best is {Q[s].max():.6g}, action {policy[s]} gets {Q[s, policy[s]]:.6g} "
+            f"(any action within {tol:.3g} of the best counts as greedy)"
+        )
+
+
+def _agree_greedy(ex: dict[str, Any], impl: Any) -> None:
+    mdp, V = ex["mdp"], ex["V"]
+    Q = ref.q_from_v(mdp, V)
+    policy = impl.greedy_policy(mdp, V.copy())
+    _greedy_ok(mdp, policy, Q, _backup_tol(Q), "greedy_policy(mdp, V)")
+
+
+def _agree_policy_evaluation(ex: dict[str, Any], impl: Any) -> None:
+    mdp, pi = ex["mdp"], ex["policy"]
+    want = ref.policy_evaluation(mdp, pi)
+    _close(impl.policy_evaluation(mdp, pi.copy()), want, tolerance(mdp), "policy_evaluation(mdp, policy)")
+
+
+def _agree_iterative(ex: dict[str, Any], impl: Any) -> None:
+    mdp, pi, tol, V0 = ex["mdp"], ex["policy"], ex["tol"], ex["V0"]
+    want = ref.policy_evaluation(mdp, pi)
+    kwargs: dict[str, Any] = {"tol": tol}
+    if V0 is not None:
+        kwargs["V0"] = V0.copy()
+    got = impl.iterative_policy_evaluation(mdp, pi.copy(), **kwargs)
+    _close(got, want, tol * (1 + 1e-9) + 1e-12, "iterative_policy_evaluation(mdp, policy, tol=tol, ...)")
+
+
+def _consistent(mdp: TabularMDP, res: PlanningResult, name: str) -> None:
+    """What every planner's result must satisfy: Q = q_from_v(V), a greedy policy of V."""
+    Q_V = ref.q_from_v(mdp, res.V)
+    _close(res.Q, Q_V, _backup_tol(Q_V), f"{name}(...).Q against q_from_v(mdp, {name}(...).V)")
+    _greedy_ok(mdp, res.policy, Q_V, 1e-9 * (1.0 + _sup(Q_V)), f"{name}(...).policy (greedy for its own V)")
+    if res.iterations < 1:
+        raise TheoremViolation(
+            f"{name}(...).iterations = {res.iterations}, but at least one iteration is needed"
+        )
+
+
+def _agree_value_iteration(ex: dict[str, Any], impl: Any) -> None:
+    mdp, tol, V0 = ex["mdp"], ex["tol"], ex["V0"]
+    kwargs: dict[str, Any] = {"tol": tol}
+    if V0 is not None:
+        kwargs["V0"] = V0.copy()
+    res = impl.value_iteration(mdp, **kwargs)
+    star = ref.policy_iteration(mdp)
+    slack = tolerance(mdp, 1e-9)
+    _close(res.V, star.V, tol + slack, "value_iteration(mdp, tol=tol).V against V*")
+    V_pi = ref.policy_evaluation(mdp, res.policy)
+    loss = star.V - V_pi
+    if np.max(loss) > tol + slack:
+        s = int(np.argmax(loss))
+        raise TheoremViolation(
+            f"value_iteration's policy {fmt(res.policy)} loses {loss[s]:.6g} > tol = {tol:.6g} in state {s}: "
+            f"V^pi({s}) = {V_pi[s]:.6g}, V*({s}) = {star.V[s]:.6g}"
+        )
+    _consistent(mdp, res, "value_iteration")
+
+
+def _agree_policy_iteration(ex: dict[str, Any], impl: Any) -> None:
+    mdp, policy0 = ex["mdp"], ex["policy0"]
+    kwargs = {} if policy0 is None else {"policy0": policy0.copy()}
+    res = impl.policy_iteration(mdp, **kwargs)
+    star = ref.linear_programming(mdp)
+    tol = tolerance(mdp, 1e-6)
+    _greedy_ok(mdp, res.policy, star.Q, tol, "policy_iteration(mdp).policy (against Q*)")
+    _close(res.V, star.V, tol, "policy_iteration(mdp).V against V*")
+    _close(
+        res.V,
+        ref.policy_evaluation(mdp, res.policy),
+        tol,
+        "policy_iteration(mdp).V against V^pi of its policy",
+    )
+    _consistent(mdp, res, "policy_iteration")
+
+
+def _agree_linear_programming(ex: dict[str, Any], impl: Any) -> None:
+    mdp = ex["mdp"]
+    res = impl.linear_programming(mdp)
+    star = ref.policy_iteration(mdp)
+    tol = tolerance(mdp, 1e-6)
+    _close(res.V, star.V, tol, "linear_programming(mdp).V against V*")
+    _greedy_ok(mdp, res.policy, star.Q, tol, "linear_programming(mdp).policy (against Q*)")
+    Q_V = ref.q_from_v(mdp, res.V)
+    _close(res.Q, Q_V, tol, "linear_programming(mdp).Q against q_from_v(mdp, V)")
+
+
+#: Where each graded function lives in reference/ (planning.py unless listed).
+_SOURCE_FILE = {
+    "q_from_v": "bellman.py",
+    "bellman_optimality_backup": "bellman.py",
+    "bellman_expectation_backup": "bellman.py",
+    "greedy_policy": "bellman.py",
+    **dict.fromkeys(
+        [
+            "td_target",
+            "td_error",
+            "q_learning_td_error",
+            "sarsa_td_error",
+            "expected_sarsa_target",
+            "discounted_returns",
+            "n_step_return",
+            "lambda_returns",
+        ],
+        "td.py",
+    ),
+    "epsilon_greedy_probs": "exploration.py",
+    "softmax_probs": "exploration.py",
+    "sample_average_update": "bandits.py",
+    "constant_step_update": "bandits.py",
+}
+
+
+# ---------------------------------------------------------------------------- functions of arrays
+def _agree_arrays(name: str) -> Any:
+    """Agreement with the reference for a function of arrays: same shape, values within
+    1e-9 (1 + |value|) elementwise, on the example's keyword arguments."""
+
+    def check(ex: dict[str, Any], impl: Any) -> None:
+        want = np.asarray(getattr(ref, name)(**ex), dtype=float)
+        got = np.asarray(
+            getattr(impl, name)(**{k: np.copy(v) if isinstance(v, np.ndarray) else v for k, v in ex.items()})
+        )
+        if got.shape != want.shape:
+            raise TheoremViolation(f"{name} returned shape {got.shape}, expected {want.shape}")
+        bad = np.abs(got - want) > 1e-9 * (1.0 + np.abs(want))
+        if np.any(bad):
+            i = tuple(int(j) for j in np.argwhere(bad)[0])
+            raise TheoremViolation(
+                f"{name} returned {fmt(got)}, expected {fmt(want)} (first difference at {i})"
+            )
+
+    return check
+
+
+_reals = st.floats(-10.0, 10.0, width=32)
+_discounts = st.one_of(st.just(0.0), st.floats(0.0, 1.0, width=32))  # 0 ends the episode
+
+
+@st.composite
+def _trajectory(draw: Any, with_v_tm1: bool = False, with_v_t: bool = True) -> dict[str, Any]:
+    T = draw(st.integers(1, 8))
+    ex: dict[str, Any] = {}
+    if with_v_tm1:
+        ex["v_tm1"] = draw(hnp.arrays(np.float64, (T,), elements=_reals))
+    ex["r_t"] = draw(hnp.arrays(np.float64, (T,), elements=_reals))
+    ex["discount_t"] = draw(hnp.arrays(np.float64, (T,), elements=_discounts))
+    if with_v_t:
+        ex["v_t"] = draw(hnp.arrays(np.float64, (T,), elements=_reals))
+    return ex
+
+
+@st.composite
+def _transition(draw: Any, sarsa: bool = False) -> dict[str, Any]:
+    A = draw(st.integers(1, 4))
+    ex: dict[str, Any] = {
+        "q_tm1": draw(hnp.arrays(np.float64, (A,), elements=_reals)),
+        "a_tm1": draw(st.integers(0, A - 1)),
+        "r_t": draw(_reals),
+        "discount_t": draw(_discounts),
+        "q_t": draw(hnp.arrays(np.float64, (A,), elements=_reals)),
+    }
+    if sarsa:
+        ex["a_t"] = draw(st.integers(0, A - 1))
+    return ex
+
+
+@st.composite
+def _expected_sarsa(draw: Any) -> dict[str, Any]:
+    A = draw(st.integers(1, 4))
+    w = (
+        draw(hnp.arrays(np.float64, (A,), elements=st.floats(0.0, 1.0, width=32)))
+        + np.eye(A)[draw(st.integers(0, A - 1))]
+    )
+    return {
+        "r_t": draw(_reals),
+        "discount_t": draw(_discounts),
+        "q_t": draw(hnp.arrays(np.float64, (A,), elements=_reals)),
+        "probs_t": w / w.sum(),
+    }
+
+
+def _with(strategy: Any, **extra: Any) -> Any:
+    return st.builds(lambda ex, more: {**ex, **more}, strategy, st.fixed_dictionaries(extra))
+
+
+def _action_values() -> Any:
+    return st.integers(1, 5).flatmap(lambda A: hnp.arrays(np.float64, (A,), elements=_reals))
+
+
+def _array_row(name: str, returns: str, statement: str, strategy: Any) -> GradedFunction:
+    return GradedFunction(
+        name, returns, array_output, _agreement(name, statement, _agree_arrays(name), strategy)
+    )
+
+
+def _array_rows() -> list[GradedFunction]:
+    """The graded functions of arrays: TD targets and errors, returns, action selection, updates."""
+    return [
+        _array_row(
+            "td_target",
+            "r_t + discount_t v_t, an array like r_t",
+            r"`td_target` equals $r_t + \gamma_t v_t$ elementwise "
+            r"(with $\gamma_t = 0$ on the last step of an episode).",
+            _trajectory(),
+        ),
+        _array_row(
+            "td_error",
+            "delta_t, an array like r_t",
+            r"`td_error` equals $\delta_t = r_t + \gamma_t v_t - v_{t-1}$ elementwise.",
+            _trajectory(with_v_tm1=True),
+        ),
+        _array_row(
+            "q_learning_td_error",
+            "the TD error, a number",
+            r"`q_learning_td_error` equals $r_t + \gamma_t \max_a q_t(a) - q_{t-1}(a_{t-1})$.",
+            _transition(),
+        ),
+        _array_row(
+            "sarsa_td_error",
+            "the TD error, a number",
+            r"`sarsa_td_error` equals $r_t + \gamma_t q_t(a_t) - q_{t-1}(a_{t-1})$.",
+            _transition(sarsa=True),
+        ),
+        _array_row(
+            "expected_sarsa_target",
+            "the target, a number",
+            r"`expected_sarsa_target` equals $r_t + \gamma_t \sum_a \pi(a \mid s_t) q_t(a)$.",
+            _expected_sarsa(),
+        ),
+        _array_row(
+            "discounted_returns",
+            "G_i for every step, an array like r_t",
+            r"`discounted_returns` equals $G_i = r_i + \gamma_i G_{i+1}$ from $G_T = v_T$.",
+            _with(_trajectory(with_v_t=False), v_T=_reals),
+        ),
+        _array_row(
+            "n_step_return",
+            "G_{i:i+n} for every step, an array like r_t",
+            r"`n_step_return` equals the $n$-step return of every step, bootstrapping from $v_t$ "
+            r"after $n$ steps and truncated at the end of the trajectory.",
+            _with(_trajectory(), n=st.integers(1, 10)),
+        ),
+        _array_row(
+            "lambda_returns",
+            "G^lambda_i for every step, an array like r_t",
+            r"`lambda_returns` equals "
+            r"$G^\lambda_i = r_i + \gamma_i[(1-\lambda) v_i + \lambda G^\lambda_{i+1}]$.",
+            _with(_trajectory(), lambda_=st.floats(0.0, 1.0)),
+        ),
+        _array_row(
+            "epsilon_greedy_probs",
+            "pi(a), an array like q",
+            r"`epsilon_greedy_probs(q, epsilon)` equals $(1-\varepsilon)$ greedy "
+            r"(ties split evenly) $+ \varepsilon/|A|$.",
+            st.fixed_dictionaries({"q": _action_values(), "epsilon": st.floats(0.0, 1.0)}),
+        ),
+        _array_row(
+            "softmax_probs",
+            "pi(a), an array like q",
+            r"`softmax_probs(q, tau)` equals $e^{q(a)/\tau} / \sum_b e^{q(b)/\tau}$.",
+            st.fixed_dictionaries({"q": _action_values(), "tau": st.floats(0.05, 100.0)}),
+        ),
+        _array_row(
+            "sample_average_update",
+            "Q_{n+1}, a number or array like q_n",
+            r"`sample_average_update(q_n, n, r_n)` equals $Q_n + (R_n - Q_n)/n$.",
+            st.fixed_dictionaries({"q_n": _reals, "n": st.integers(1, 1000), "r_n": _reals}),
+        ),
+        _array_row(
+            "constant_step_update",
+            "Q_{n+1}, a number or array like q_n",
+            r"`constant_step_update(q_n, r_n, alpha)` equals $Q_n + \alpha (R_n - Q_n)$.",
+            st.fixed_dictionaries(
+                {"q_n": _reals, "r_n": _reals, "alpha": st.floats(0.0, 1.0, exclude_min=True)}
+            ),
+        ),
+    ]
+
+
+def _agreement(name: str, statement: str, check: Any, strategy: Any) -> Theorem:
+    return Theorem(
+        id=f"{name.replace('_', '-')}-matches-reference",
+        title=f"{name} agrees with the reference",
+        statement=statement.strip(),
+        source="the reference implementation, reference/" + _SOURCE_FILE.get(name, "planning.py"),
+        uses=(name,),
+        check=check,
+        strategy=strategy,
+    )
+
+
+# ---------------------------------------------------------------------------- the table
+@dataclass(frozen=True)
+class GradedFunction:
+    """One row of the graded set."""
+
+    name: str
+    returns: str  # what the function must return, for the starter and the report
+    validate: Validator
+    agreement: Theorem
+    hints: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def reference(self) -> Callable[..., Any]:
+        fn: Callable[..., Any] = getattr(ref, self.name)
+        return fn
+
+    def theorems(self) -> list[Theorem]:
+        """The registry's theorems that judge this function, in registry order.
+
+        A theorem counts when it uses this function and every function it uses is graded:
+        one that also judges, say, a discretization of a continuous state space belongs to
+        the assignment that grades that discretization, and joins once it has a row.
+        """
+        return [t for t in all_theorems() if self.name in t.uses and all(u in GRADED for u in t.uses)]
+
+    def checks(self) -> list[Theorem]:
+        return [*self.theorems(), self.agreement]
+
+
+def _row(
+    name: str, returns: str, validate: Validator, statement: str, check: Any, strategy: Any
+) -> GradedFunction:
+    return GradedFunction(name, returns, validate, _agreement(name, statement, check, strategy))
+
+
+#: The graded functions, in the order the report lists them.
+GRADED: dict[str, GradedFunction] = {
+    row.name: row
+    for row in [
+        _row(
+            "q_from_v",
+            "Q, a float array of shape (S, A)",
+            q_output,
+            r"For every MDP and $V$, `q_from_v(mdp, V)` is $R + \gamma P V$ within "
+            r"$10^{-9}(1 + \max|Q|)$ in every entry.",
+            _agree_q_from_v,
+            _mdp_values(),
+        ),
+        _row(
+            "bellman_optimality_backup",
+            "T V, a float array of shape (S,)",
+            values_output,
+            r"For every MDP and $V$, the backup equals the reference's $T V$ within "
+            r"$10^{-9}(1 + \max|TV|)$.",
+            _agree_optimality_backup,
+            _mdp_values(),
+        ),
+        _row(
+            "bellman_expectation_backup",
+            "T^pi V, a float array of shape (S,)",
+            values_output,
+            r"For every MDP, $V$ and policy (deterministic or stochastic), the backup equals the "
+            r"reference's $T^\pi V$ within $10^{-9}(1 + \max|T^\pi V|)$.",
+            _agree_expectation_backup,
+            _mdp_values(with_policy=True),
+        ),
+        _row(
+            "greedy_policy",
+            "a deterministic policy, an integer array of shape (S,)",
+            policy_output,
+            r"Each action of `greedy_policy(mdp, V)` is within $10^{-9}(1 + \max|Q|)$ of "
+            r"$\max_a Q(s, a)$ for $Q$ = `q_from_v(mdp, V)`: any tie-breaking is accepted.",
+            _agree_greedy,
+            _mdp_values(ties=True),
+        ),
+        _row(
+            "policy_evaluation",
+            "V^pi, a float array of shape (S,)",
+            values_output,
+            r"For every MDP (discounted, with terminal states, or episodic with $\gamma = 1$) and "
+            r"policy, `policy_evaluation` equals the reference's $V^\pi$ within "
+            r"$10^{-7}(1 + R_{\max}/(1-\gamma))$.",
+            _agree_policy_evaluation,
+            _mdp_policy(),
+        ),
+        _row(
+            "iterative_policy_evaluation",
+            "V, a float array of shape (S,) within tol of V^pi",
+            values_output,
+            r"From $V_0 = 0$ or a given `V0`, `iterative_policy_evaluation(mdp, policy, tol=tol)` "
+            r"returns $V$ with $\|V - V^\pi\|_\infty \le \text{tol}$.",
+            _agree_iterative,
+            _mdp_policy_tol_v0(),
+        ),
+        _row(
+            "value_iteration",
+            "a PlanningResult(V, policy, Q, iterations)",
+            planning_output,
+            r"From $V_0 = 0$ or a given `V0`, `value_iteration(mdp, tol=tol)` returns $V$ within "
+            r"tol of $V^*$ and a tol-optimal policy ($V^\pi \ge V^* - \text{tol}$); its policy is "
+            r"greedy for its own $V$ (ties accepted), its $Q$ is `q_from_v(mdp, V)` and it counts "
+            r"at least one sweep. Under $\gamma = 1$ the MDPs are episodic.",
+            _agree_value_iteration,
+            _planning_tol_v0(),
+        ),
+        _row(
+            "policy_iteration",
+            "a PlanningResult(V, policy, Q, iterations)",
+            planning_output,
+            r"From the default or a given `policy0`, `policy_iteration` returns an optimal policy "
+            r"(each action within tolerance of $\max_a Q^*$; ties accepted), $V = V^\pi = V^*$, "
+            r"$Q$ = `q_from_v(mdp, V)`, and counts at least one evaluation.",
+            _agree_policy_iteration,
+            _planning_policy0(),
+        ),
+        _row(
+            "linear_programming",
+            "a PlanningResult(V, policy, Q, iterations)",
+            planning_output,
+            r"`linear_programming(mdp)` returns $V^*$ within $10^{-6}(1 + R_{\max}/(1-\gamma))$, "
+            r"an optimal policy (ties accepted) and $Q$ = `q_from_v(mdp, V)`.",
+            _agree_linear_programming,
+            _planning_mdp().map(lambda m: {"mdp": m}),
+        ),
+        *_array_rows(),
+    ]
+}
+
+#: Hints shown under a failed check, by "function:check id" or else by check id.
+HINTS: dict[str, str] = {
+    "td_target:td-target-matches-reference": "The target is r_t + discount_t * v_t elementwise; "
+    "discount_t is 0 on the last step of an episode, so nothing is bootstrapped there.",
+    "td_error:td-error-matches-reference": "delta_t = r_t + discount_t * v_t - v_tm1: use discount_t "
+    "as given, including discount_t = 0 at the end of an episode (no bootstrapping past it).",
+    "td_error:td-error-mean-zero": "delta_t = r_t + discount_t * v_t - v_tm1, with the discount on "
+    "the next value only.",
+    "n_step_return:n-step-return-limits": "Sum exactly n rewards (fewer at the end of the trajectory), "
+    "each discounted by the product of the discounts before it, then bootstrap from v_t[i + n - 1].",
+    "n_step_return:lambda-return-weights": "Check the number of rewards in G_{i:i+n}: n of them, then "
+    "the bootstrap value.",
+    "n_step_return:n-step-return-matches-reference": "G_{i:i+n} = r_i + d_i r_{i+1} + ... + "
+    "(d_i ... d_{i+n-2}) r_{i+n-1} + (d_i ... d_{i+n-1}) v_{i+n-1}, truncated at the end.",
+    "lambda_returns:lambda-returns-matches-reference": "Work backward: G_i = r_i + d_i [(1 - lambda) "
+    "v_i + lambda G_{i+1}], starting from G_{T-1} = r_{T-1} + d_{T-1} v_{T-1}.",
+    "epsilon_greedy_probs:epsilon-greedy-probs-matches-reference": "Split the greedy mass 1 - epsilon "
+    "evenly among all maximizing actions, then add epsilon / |A| to every action.",
+    "softmax_probs:softmax-probs-matches-reference": "exp(q / tau) normalized; subtract max(q) first "
+    "so that large q / tau does not overflow.",
+    "sample_average_update:incremental-mean": "Q_{n+1} = Q_n + (R_n - Q_n) / n, with n counting R_n "
+    "itself: after the first reward, Q is that reward.",
+    "sample_average_update:mcts-backup-incremental-mean": "The update must equal (N Q + r) / (N + 1) "
+    "with N = n - 1 earlier rewards.",
+    "sample_average_update:sample-average-update-matches-reference": "Q_{n+1} = Q_n + (R_n - Q_n) / n.",
+    "constant_step_update:constant-step-update-matches-reference": "Q_{n+1} = Q_n + alpha (R_n - Q_n): "
+    "alpha weighs the new reward.",
+    "q_from_v:value-q-consistency": "Q(s, a) = R(s, a) + gamma sum_s' P_sa(s') V(s'): discount the "
+    "expected next value, and sum over the next state s' (the last axis of P).",
+    "greedy_policy:policy-improvement": "greedy_policy must pick, in every state, an action maximizing "
+    "Q(s, a) = R(s, a) + gamma sum_s' P_sa(s') V(s') (a max over actions, axis=1).",
+    "value_iteration:value-bound": "Value iteration's V must be close to V*, which is bounded by "
+    "R_max / (1 - gamma).",
+    "value_iteration:planners-agree": "value_iteration must return V* within tol and an optimal policy, "
+    "also for gamma = 1 in episodic MDPs, where tol (1 - gamma) / (2 gamma) is 0: stop there on a "
+    "small residual instead.",
+    "bellman-contraction": "A backup that forgets gamma, sums or averages over actions instead of taking "
+    "the max, or maximizes over the wrong axis is no gamma-contraction.",
+    "bellman-expectation-contraction": "Weight Q(s, a) by pi(a|s) and discount the next values by gamma; "
+    "a deterministic policy is an integer array, a stochastic one an (S, A) array of probabilities.",
+    "bellman-monotonicity": "A larger V must never give a smaller backup: look for a sign error or a max "
+    "over the wrong axis.",
+    "value-iteration-rate": "Each sweep must shrink the distance to V* by the factor gamma: check that "
+    "every state is backed up from the previous V with the discount applied.",
+    "bellman-fixed-point": "Value iteration must converge to V* from any V0 (use the V0 argument) and stop "
+    "only when the result is within tol.",
+    "value-iteration-epsilon-optimal": "Stopping when ||V_{k+1} - V_k|| < tol is not enough: stop once "
+    "it is below tol (1 - gamma) / (2 gamma), and read the policy off the V you return.",
+    "policy-improvement": "greedy_policy must pick an action maximizing Q(s, a) = R(s, a) + gamma "
+    "sum_s' P_sa(s') V(s'); policy_evaluation must return the exact V^pi.",
+    "policy-iteration-optimal": "Evaluate the current policy exactly, switch an action only when another "
+    "is strictly better (with a small margin, so that ties do not make it cycle), and stop when no state "
+    "changes.",
+    "planners-agree": "Every planner must return V* and an optimal policy, also for gamma = 1 in episodic "
+    "MDPs (terminal states keep value 0).",
+    "value-q-consistency": "V^pi solves (I - gamma P_pi) V = R_pi (np.linalg.solve); under gamma = 1 the "
+    "terminal states have value 0 and are left out of the system.",
+    "value-bound": "Discounted values can never exceed R_max / (1 - gamma) in absolute value.",
+    "iterative-evaluation-accuracy": "Stop once gamma / (1 - gamma) ||V_{k+1} - V_k|| <= tol; a fixed "
+    "number of sweeps, or the rule ||V_{k+1} - V_k|| <= tol, does not guarantee the accuracy.",
+    "geometric-series-bound": "A one-state MDP earning r forever under discount gamma is worth "
+    "r / (1 - gamma).",
+    "two-state-closed-form": "Solve the Bellman equations exactly (np.linalg.solve), P_pi rows are the "
+    "policy's transition probabilities.",
+    "q-from-v-matches-reference": "Q(s, a) = R(s, a) + gamma sum_s' P_sa(s') V(s'); mdp.P_matrix @ V gives "
+    "the sums for every (s, a) at once (reshape to (S, A)).",
+    "bellman-optimality-backup-matches-reference": "Take the max over actions (axis=1 of Q), after "
+    "discounting the next values, and do not update V while reading it.",
+    "bellman-expectation-backup-matches-reference": "Average Q(s, .) under pi(.|s); read V only, never "
+    "write it.",
+    "greedy-policy-matches-reference": "argmax over actions (axis=1) of q_from_v(mdp, V); any best action "
+    "is accepted.",
+    "policy-evaluation-matches-reference": "Solve (I - gamma P_pi) V = R_pi; under gamma = 1 pin the "
+    "terminal (absorbing, zero-reward) states to 0 and solve for the others.",
+    "iterative-policy-evaluation-matches-reference": "Start from V0 when it is given, and stop only when the "
+    "error bound gamma / (1 - gamma) ||V_{k+1} - V_k|| is at most tol.",
+    "value-iteration-matches-reference": "Return the V of the last sweep with the policy and Q read off "
+    "that same V, count the sweeps from 1, and use a stopping rule that guarantees tol.",
+    "policy-iteration-matches-reference": "Return V = V^pi of the policy you return, its Q = q_from_v(mdp, "
+    "V), start from policy0 when given (without modifying it), and count evaluations from 1.",
+    "linear-programming-matches-reference": "minimize sum_s V(s) subject to V(s) >= R(s, a) + gamma "
+    "sum_s' P_sa(s') V(s') for every (s, a) (scipy.optimize.linprog), then read off Q and the policy.",
+}
+
+SANDBOX_HINTS = {
+    "timeout": "The function ran past the time limit: check its loop's stopping condition (does it "
+    "ever hold, also for gamma = 1 and when actions tie?).",
+    "crash": "The worker process running your code died: do not call os._exit or sys.exit, and do not "
+    "use ctypes or anything else that can crash the interpreter.",
+    "memory": "The function ran out of memory: the inputs are small, so look for an array whose size "
+    "grows with the number of iterations.",
+    "mutation": "Work on a copy (V = np.array(V0, dtype=float)) instead of modifying an argument in place.",
+}
+
+
+def selected(only: Iterable[str] | None) -> list[GradedFunction]:
+    """The rows named by ``only`` in table order (every row when ``only`` is empty)."""
+    if not only:
+        return list(GRADED.values())
+    names = list(dict.fromkeys(only))
+    unknown = [n for n in names if n not in GRADED]
+    if unknown:
+        raise ValueError(f"not graded: {', '.join(unknown)}; graded functions: {', '.join(GRADED)}")
+    return [GRADED[n] for n in GRADED if n in names]
