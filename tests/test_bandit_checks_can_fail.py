@@ -104,6 +104,89 @@ def constant_step_swapped(q_n: Any, r_n: Any, alpha: float) -> np.ndarray:
     return alpha * np.asarray(q_n, dtype=float) + (1 - alpha) * np.asarray(r_n, dtype=float)
 
 
+# ---------------------------------------------------------------- the loop's bookkeeping
+def _loop(bandit: Any, strategy: Any, steps: int, rng: np.random.Generator, bug: str) -> ref.BanditResult:
+    """run_bandit with one of the bugs below planted (the reference's loop otherwise)."""
+    means = np.asarray(bandit.means)
+    runs, k = means.shape
+    alpha = strategy.alpha
+    Q = np.full((runs, k), 0.0 if bug == "q0 ignored" else float(strategy.q0))
+    N = np.ones((runs, k)) if bug == "counts start at one" else np.zeros((runs, k))
+    S = np.zeros((runs, k))
+    rewards, actions = np.empty((runs, steps)), np.empty((runs, steps), dtype=np.int64)
+    idx = np.arange(runs)
+    for t in range(1, steps + 1):
+        a = np.asarray(strategy.select(BanditState(Q.copy(), N.copy(), S.copy()), t, rng))
+        r = bandit.pull(a, rng)
+        N[idx, a] += 1
+        S[idx, a] += r
+        n = N[idx, a] + 1 if bug == "count incremented twice" else N[idx, a]
+        Q[idx, a] += (r - Q[idx, a]) / n if alpha is None else alpha * (r - Q[idx, a])
+        rewards[:, t - 1], actions[:, t - 1] = r, a
+    best = means == means.max(axis=1, keepdims=True)
+    optimal = np.take_along_axis(best, actions, axis=1)
+    if bug == "optimal means the first best arm":
+        optimal = actions == means.argmax(axis=1, keepdims=True)
+    t_axis = np.arange(steps) if bug == "regret from t = 0" else np.arange(1, steps + 1)
+    return ref.BanditResult(
+        rewards=rewards,
+        actions=actions,
+        optimal=optimal,
+        pseudo_regret=ref.pseudo_regret(means, actions),
+        regret=means.max(axis=1, keepdims=True) * t_axis - np.cumsum(rewards, axis=1),
+        Q=Q,
+        N=N,
+    )
+
+
+def run_bandit_with(bug: str) -> Any:
+    def run_bandit(bandit: Any, strategy: Any, steps: int, rng: np.random.Generator) -> ref.BanditResult:
+        return _loop(bandit, strategy, steps, rng, bug)
+
+    run_bandit.__doc__ = f"BUG: {bug}."
+    return run_bandit
+
+
+def pseudo_regret_exclusive(means: Any, actions: Any) -> np.ndarray:
+    """BUG: the regret before step t, sum_{s < t} Delta_{A_s} (an exclusive running sum)."""
+    return (
+        ref.pseudo_regret(means, actions)
+        - (means.max(axis=1, keepdims=True) - means)[np.arange(means.shape[0])[:, None], actions]
+    )
+
+
+def realized_regret_from_zero(means: Any, rewards: Any) -> np.ndarray:
+    """BUG: (t - 1) mu* - sum_{s <= t} R_s, the step counted from 0."""
+    return ref.realized_regret(means, rewards) - means.max(axis=1, keepdims=True)
+
+
+@dataclass(frozen=True)
+class BernoulliFirstRunMeans(ref.BernoulliBandit):
+    """BUG: every run pulls with the means of run 0 (a broadcasting slip: means[0, a])."""
+
+    def pull(self, a: Any, rng: np.random.Generator) -> np.ndarray:
+        return (rng.random(self.n_runs) < self.means[0, np.asarray(a)]).astype(float)
+
+
+# ---------------------------------------------------------------- tie rules
+@dataclass(frozen=True)
+class UCBFirstMaximizer(ref.UCB):
+    """BUG: np.argmax of the scores, so ties (and untried arms) go to the lowest index."""
+
+    def select(self, state: BanditState, t: int, rng: np.random.Generator) -> np.ndarray:
+        return np.asarray(ref.ucb_scores(state.Q, state.N, max(t - 1, 1), self.c).argmax(axis=-1))
+
+
+@dataclass(frozen=True)
+class EpsilonGreedyFirstMaximizer(ref.EpsilonGreedy):
+    """BUG: exploits with np.argmax Q, so tied maximizers go to the lowest index."""
+
+    def select(self, state: BanditState, t: int, rng: np.random.Generator) -> np.ndarray:
+        q = np.asarray(state.Q)
+        explore = rng.random(q.shape[0]) < self.epsilon_at(t)
+        return np.where(explore, rng.integers(0, q.shape[1], q.shape[0]), q.argmax(axis=1))
+
+
 MUTANTS = [
     (
         "epsilon-greedy-probabilities",
@@ -133,6 +216,32 @@ MUTANTS = [
         "mcts-backup-incremental-mean",
         "count after the visit",
         {"sample_average_update": backup_with_new_count},
+    ),
+    ("bandit-bookkeeping", "counts start at one", {"run_bandit": run_bandit_with("counts start at one")}),
+    (
+        "bandit-bookkeeping",
+        "count incremented twice",
+        {"run_bandit": run_bandit_with("count incremented twice")},
+    ),
+    ("bandit-bookkeeping", "q0 ignored", {"run_bandit": run_bandit_with("q0 ignored")}),
+    (
+        "bandit-bookkeeping",
+        "realized regret from t = 0",
+        {"run_bandit": run_bandit_with("regret from t = 0")},
+    ),
+    (
+        "bandit-bookkeeping",
+        "optimal means the first best arm",
+        {"run_bandit": run_bandit_with("optimal means the first best arm")},
+    ),
+    ("bandit-bookkeeping", "exclusive pseudo-regret", {"pseudo_regret": pseudo_regret_exclusive}),
+    ("bandit-bookkeeping", "realized regret off by one", {"realized_regret": realized_regret_from_zero}),
+    ("bandit-bookkeeping", "means of run 0", {"BernoulliBandit": BernoulliFirstRunMeans}),
+    ("bandit-tie-rules", "UCB ties to the lowest arm", {"UCB": UCBFirstMaximizer}),
+    (
+        "bandit-tie-rules",
+        "epsilon-greedy ties to the lowest arm",
+        {"EpsilonGreedy": EpsilonGreedyFirstMaximizer},
     ),
 ]
 

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import scipy.linalg
 from mutant_harness import assert_caught, theorems_of
 
 import reference as ref
@@ -172,6 +173,151 @@ def td_update_wrong_sign(theta, phi_t, r_t, discount_t, phi_tp1, alpha, weights=
     )
 
 
+# ---------------------------------------------------------------- discounted LQR
+def lqr_gain_without_gamma(A, B, Q, R, gamma):
+    """BUG: K = (R + gamma B^T P B)^-1 B^T P A, the factor gamma in front of the gain dropped."""
+    P, _ = ref.discounted_lqr(A, B, Q, R, gamma)
+    return P, np.linalg.solve(R + gamma * B.T @ P @ B, B.T @ P @ A)
+
+
+def lqr_undiscounted_riccati(A, B, Q, R, gamma):
+    """BUG: the Riccati equation of (A, B) solved, gamma used only in the gain."""
+    P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    return P, gamma * np.linalg.solve(R + gamma * B.T @ P @ B, B.T @ P @ A)
+
+
+# ---------------------------------------------------------------- fitted VI on a finite MDP
+def targets_averaged_over_actions(r_s, v_next, gamma):
+    """BUG: y = mean_a [R + gamma mean_j V(s'_j)], the maximum over actions replaced by a mean."""
+    r = np.asarray(r_s, dtype=float)
+    r = r[:, None] if r.ndim == 1 else r
+    return np.mean(r + gamma * np.asarray(v_next).mean(axis=2), axis=1)
+
+
+def fvi_averaging_actions(
+    states, n_actions, sample_next, reward, features, gamma, n_iterations, rng, k=1, theta0=None
+):
+    """BUG: fitted value iteration whose targets average over the actions instead of maximizing."""
+    phi = features(states)
+    r = reward(states)
+    nxt = [sample_next(states, a, k, rng) for a in range(n_actions)]
+    theta = np.zeros(phi.shape[1]) if theta0 is None else np.array(theta0, dtype=float)
+    thetas = [theta]
+    for _ in range(n_iterations):
+        v = np.stack(
+            [
+                np.where(done, 0.0, (features(s.reshape(-1, s.shape[2])) @ theta).reshape(done.shape))
+                for s, done in nxt
+            ],
+            axis=1,
+        )
+        theta = fit_values(phi, targets_averaged_over_actions(r, v, gamma))
+        thetas.append(theta)
+    return FittedVIResult(theta, np.array(thetas))
+
+
+def fvi_terminal_not_zeroed(
+    states, n_actions, sample_next, reward, features, gamma, n_iterations, rng, k=1, theta0=None
+):
+    """BUG: the terminal mask ignored: a terminal successor keeps its fitted value."""
+
+    def no_terminals(s, a, k_, rng_):
+        nxt, done = sample_next(s, a, k_, rng_)
+        return nxt, np.zeros_like(done)
+
+    return ref.fitted_value_iteration(
+        states, n_actions, no_terminals, reward, features, gamma, n_iterations, rng, k, theta0
+    )
+
+
+def fqi_mean_over_next_actions(phi_sa, r_t, phi_next, discount_t, n_iterations, theta0=None):
+    """BUG: fitted Q-iteration bootstrapping from the mean over a' (SARSA-like), not the max."""
+    theta = np.zeros(phi_sa.shape[1]) if theta0 is None else np.array(theta0, dtype=float)
+    thetas = [theta]
+    for _ in range(n_iterations):
+        theta = fit_values(phi_sa, r_t + discount_t * np.mean(phi_next @ theta, axis=1))
+        thetas.append(theta)
+    return FittedVIResult(theta, np.array(thetas))
+
+
+def greedy_actions_last_tie(states, n_actions, sample_next, features, theta, rng, k=1):
+    """BUG: ties go to the highest action (argmax over the reversed actions)."""
+    q = np.stack(
+        [
+            np.where(done, 0.0, (features(s.reshape(-1, s.shape[2])) @ theta).reshape(done.shape)).mean(
+                axis=1
+            )
+            for s, done in (sample_next(states, a, k, rng) for a in range(n_actions))
+        ],
+        axis=1,
+    )
+    return (n_actions - 1 - np.argmax(q[:, ::-1], axis=1)).astype(np.int64)
+
+
+# ---------------------------------------------------------------- nearest vertex, noise covariance
+def nearest_vertex_floor(states, low, high, resolution):
+    """BUG: the vertex below (floor), not the nearest one (rint)."""
+    lo, hi = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    res = np.broadcast_to(np.asarray(resolution), lo.shape)
+    h = (hi - lo) / (res - 1)
+    c = np.clip(np.floor((np.clip(states, lo, hi) - lo) / h).astype(np.int64), 0, res - 1)
+    return np.ravel_multi_index(tuple(c.T), tuple(res))
+
+
+def noise_covariance_over_n(residuals, n_params):
+    """BUG: E^T E / n, the maximum-likelihood (biased) estimate, for E^T E / (n - p)."""
+    E = np.asarray(residuals, dtype=float)
+    return E.T @ E / E.shape[0]
+
+
+# ---------------------------------------------------------------- averagers
+def kernel_bandwidth_not_squared(x, centers, bandwidth):
+    """BUG: exp(-||x - c||^2 / (2 b)), the bandwidth not squared."""
+    return ref.kernel_weights(x, centers, np.sqrt(bandwidth))
+
+
+def averager_backup_mean_over_actions(v, r_s, w_next, gamma):
+    """BUG: the backup averages over the actions instead of maximizing (still an averager)."""
+    return targets_averaged_over_actions(r_s, np.asarray(w_next) @ np.asarray(v), gamma)
+
+
+# ---------------------------------------------------------------- stationary distribution, tiles
+def stationary_transposed(P):
+    """BUG: solves P mu = mu, sum mu = 1 (P for P^T): a right eigenvector, the uniform distribution."""
+    S = P.shape[0]
+    lhs = np.vstack([P - np.eye(S), np.ones((1, S))])
+    return np.linalg.lstsq(lhs, np.concatenate([np.zeros(S), [1.0]]), rcond=None)[0]
+
+
+def tile_coding_clipped_to_k_tiles(s, low, high, tiles, n_tilings):
+    """BUG: tile indices clipped to 0..k-1, so the extra tile of the shifted tilings is never used."""
+    x, lo, hi = np.asarray(s, dtype=float), np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    n, d = x.shape
+    k, m = int(tiles), int(n_tilings)
+    z = (np.clip(x, lo, hi) - lo) / ((hi - lo) / k)
+    out = np.zeros((n, m * (k + 1) ** d))
+    for i in range(m):
+        c = np.minimum(np.floor(z + (i * (2 * np.arange(d) + 1) / m) % 1.0).astype(np.int64), k - 1)
+        out[np.arange(n), i * (k + 1) ** d + np.ravel_multi_index(tuple(c.T), (k + 1,) * d)] = 1.0
+    return out
+
+
+# ---------------------------------------------------------------- linear TD without gamma
+def td0_update_without_gamma(theta, phi_t, r_t, discount_t, phi_tp1, alpha):
+    """BUG: delta = r + theta^T phi' - theta^T phi, the discount dropped from the bootstrap."""
+    return ref.td0_update(theta, phi_t, r_t, 1.0, phi_tp1, alpha)
+
+
+def batch_td0_without_gamma(theta, phi_t, r_t, discount_t, phi_tp1, alpha, weights=None):
+    """BUG: the expected TD(0) step with the discount dropped (its fixed point is not LSTD's)."""
+    return ref.batch_td0_update(theta, phi_t, r_t, 1.0, phi_tp1, alpha, weights)
+
+
+def semi_gradient_td0_without_gamma(phi, r, discount, alpha, theta0=None):
+    """BUG: bootstraps with 1{not terminal} theta^T phi', the discount used only as a terminal mask."""
+    return ref.semi_gradient_td0(phi, r, (np.asarray(discount) > 0).astype(float), alpha, theta0)
+
+
 MUTANTS = [
     (
         "lqr-fitted-vi-riccati",
@@ -209,6 +355,51 @@ MUTANTS = [
     ("td0-converges-to-lstd", "wrong sign", {"batch_td0_update": td_update_wrong_sign}),
     ("td-fixed-point-error-bound", "gamma squared", {"lstd": lstd_undiscounted_bootstrap}),
     ("td-fixed-point-error-bound", "transposed A", {"lstd": lstd_transposed}),
+    ("discounted-lqr-riccati", "gain without gamma", {"discounted_lqr": lqr_gain_without_gamma}),
+    ("discounted-lqr-riccati", "undiscounted Riccati", {"discounted_lqr": lqr_undiscounted_riccati}),
+    (
+        "fitted-vi-exact-on-finite-mdp",
+        "targets averaged over actions",
+        {"fitted_vi_targets": targets_averaged_over_actions},
+    ),
+    (
+        "fitted-vi-exact-on-finite-mdp",
+        "fitted VI averages actions",
+        {"fitted_value_iteration": fvi_averaging_actions},
+    ),
+    (
+        "fitted-vi-exact-on-finite-mdp",
+        "terminal values kept",
+        {"fitted_value_iteration": fvi_terminal_not_zeroed},
+    ),
+    ("fitted-vi-exact-on-finite-mdp", "FQI mean over a'", {"fitted_q_iteration": fqi_mean_over_next_actions}),
+    (
+        "fitted-vi-exact-on-finite-mdp",
+        "ties to the highest action",
+        {"greedy_actions": greedy_actions_last_tie},
+    ),
+    ("nearest-vertex", "floor for rint", {"nearest_vertex": nearest_vertex_floor}),
+    ("noise-covariance-unbiased", "denominator n", {"noise_covariance": noise_covariance_over_n}),
+    ("noise-covariance-unbiased", "off by one", {"fit_linear_model": fit_shifted_by_one}),
+    (
+        "averager-fitted-vi-contraction",
+        "bandwidth not squared",
+        {"kernel_weights": kernel_bandwidth_not_squared},
+    ),
+    (
+        "averager-fitted-vi-contraction",
+        "mean over actions",
+        {"averager_backup": averager_backup_mean_over_actions},
+    ),
+    ("stationary-distribution", "transposed", {"stationary_distribution": stationary_transposed}),
+    ("tile-coding-tiles", "indices clipped to k - 1", {"tile_coding": tile_coding_clipped_to_k_tiles}),
+    ("linear-td-fixed-point", "td0_update without gamma", {"td0_update": td0_update_without_gamma}),
+    ("linear-td-fixed-point", "batch update without gamma", {"batch_td0_update": batch_td0_without_gamma}),
+    (
+        "linear-td-fixed-point",
+        "semi-gradient TD(0) without gamma",
+        {"semi_gradient_td0": semi_gradient_td0_without_gamma},
+    ),
 ]
 
 

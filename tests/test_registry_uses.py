@@ -187,6 +187,27 @@ def expectation_backup_with_sign_error(mdp: TabularMDP, V: Any, policy: Any) -> 
     return np.asarray(np.einsum("sa,sa->s", ref.policy_matrix(mdp, policy), mdp.R - discounted))
 
 
+def greedy_actions_worst(
+    states: Any, n_actions: int, sample_next: Any, features: Any, theta: Any, rng: Any, k: int = 1
+) -> np.ndarray:
+    """BUG: argmin for argmax, the action of the worst expected next value."""
+    values = []
+    for a in range(n_actions):
+        s, done = sample_next(states, a, k, rng)
+        v = (features(s.reshape(-1, s.shape[2])) @ theta).reshape(done.shape)
+        values.append(np.where(done, 0.0, v).mean(axis=1))
+    return np.argmin(np.stack(values, axis=1), axis=1).astype(np.int64)
+
+
+def nearest_vertex_floor(states: Any, low: Any, high: Any, resolution: Any) -> np.ndarray:
+    """BUG: the vertex below (floor), not the nearest one (rint)."""
+    lo, hi = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    res = np.broadcast_to(np.asarray(resolution), lo.shape)
+    h = (hi - lo) / (res - 1)
+    c = np.clip(np.floor((np.clip(states, lo, hi) - lo) / h).astype(np.int64), 0, res - 1)
+    return np.ravel_multi_index(tuple(c.T), tuple(res))
+
+
 #: The wrong version of a function, where perturbing the reference's output is not
 #: meaningful: it returns integers, it is a class, the checks read only its actions, or
 #: the perturbation errs on the safe side of a one-sided check.
@@ -202,6 +223,8 @@ WRONG: dict[str, Callable[..., Any]] = {
     "EpsilonGreedy": EpsilonGreedyDecaying,
     "ThompsonBeta": ThompsonSwapped,
     "run_bandit": run_bandit_without_updates,
+    "greedy_actions": greedy_actions_worst,
+    "nearest_vertex": nearest_vertex_floor,
 }
 
 #: The wrong version of a function for one theorem, whose check is one-sided and on whose
@@ -238,6 +261,8 @@ def test_check_catches_a_wrong_function(thm: theory.Theorem, name: str) -> None:
         f"{thm.id} lists {name} in uses, but passes {result.examples} examples with a wrong {name} "
         f"({(wrong.__doc__ or 'the output perturbed').strip()})"
     )
+    # Failing because there is no wrong version to run proves nothing.
+    assert "no generic perturbation" not in str(result.error), result.error
 
 
 @pytest.mark.parametrize("thm", THEOREMS, ids=[t.id for t in THEOREMS])

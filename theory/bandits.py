@@ -52,6 +52,10 @@ def upper_confidence_bound(x: np.ndarray, low: float, high: float, delta: float 
     return -lower_confidence_bound(-np.asarray(x), -high, -low, delta)
 
 
+def _sup(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x), initial=0.0))
+
+
 def _gaps(means: np.ndarray) -> np.ndarray:
     return means.max() - means
 
@@ -60,6 +64,11 @@ def _played(impl: Any, bandit: Any, strategy: Any, steps: int, rng: np.random.Ge
     """The actions the implementation chose, validated, shape (runs, steps)."""
     res = call(impl, "run_bandit", bandit, strategy, steps, rng)
     runs, k = bandit.means.shape
+    return _result_actions(res, runs, k, steps)
+
+
+def _result_actions(res: Any, runs: int, k: int, steps: int) -> np.ndarray:
+    """``res.actions`` of a run_bandit result, validated: ints in 0..k-1 of shape (runs, steps)."""
     actions = np.asarray(getattr(res, "actions", None))
     if actions.shape != (runs, steps) or not np.issubdtype(actions.dtype, np.integer):
         raise TheoremViolation(
@@ -452,6 +461,267 @@ def check_sublinear_regret(ex: dict[str, Any], impl: Any) -> None:
             f"{second.mean():.4g} over the next {T // 2} (lower confidence bound on second - first/2: "
             f"{lcb:.3g} > 0)"
         )
+
+
+# ---------------------------------------------------------------------------- the run loop's bookkeeping
+#: Machine epsilon of float64 (twice the unit roundoff u: the tolerances below are conservative).
+EPS = float(np.finfo(float).eps)
+
+
+@st.composite
+def _bookkeeping_examples(draw: Any) -> dict[str, Any]:
+    runs = draw(st.integers(1, 4))
+    k = draw(st.integers(1, 5))
+    bernoulli = draw(st.booleans())
+    # Means on the grid 0, 1/4, ..., 1 (Bernoulli) or -2, -1, ..., 2 (Gaussian): ties between
+    # best arms are common, and Bernoulli arms of mean 0 or 1 pay deterministic rewards.
+    grid = np.array(draw(st.lists(st.integers(0, 4), min_size=runs * k, max_size=runs * k)), float)
+    means = (grid / 4 if bernoulli else grid - 2).reshape(runs, k)
+    name = draw(st.sampled_from(["epsilon-greedy", "softmax", "ucb", "thompson"]))
+    sample_average = name == "thompson" or draw(st.booleans())
+    param = {
+        "epsilon-greedy": st.floats(0.0, 1.0),
+        "softmax": st.floats(0.05, 2.0),
+        "ucb": st.floats(0.0, 2.0),
+        "thompson": st.just(0.0),
+    }[name]
+    return {
+        "means": means,
+        "bernoulli": bernoulli,
+        "sigma": draw(st.sampled_from([0.5, 1.0, 2.0])),
+        "strategy": name,
+        "param": draw(param),
+        "alpha": None if sample_average else draw(st.floats(0.05, 1.0)),
+        "q0": 0.0 if name == "thompson" else draw(st.sampled_from([0.0, -1.0, 0.5, 5.0])),
+        "steps": draw(st.integers(1, 60)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+def _reference_strategy(ex: dict[str, Any]) -> Any:
+    """The example's strategy, built by the reference (the loop, not the strategy, is judged)."""
+    name, p, alpha, q0 = ex["strategy"], ex["param"], ex["alpha"], ex["q0"]
+    if name == "epsilon-greedy":
+        return ref.EpsilonGreedy(p, alpha, q0)
+    if name == "softmax":
+        return ref.Softmax(p, alpha, q0)
+    if name == "ucb":
+        return ref.UCB(p, alpha, q0)
+    return ref.ThompsonBeta() if ex["bernoulli"] else ref.ThompsonGaussian()
+
+
+def _field(res: Any, name: str, shape: tuple[int, int]) -> np.ndarray:
+    out = np.asarray(getattr(res, name, None))
+    if out.shape != shape or not np.issubdtype(out.dtype, np.number) or not np.all(np.isfinite(out)):
+        raise TheoremViolation(
+            f"run_bandit(...).{name} must be finite numbers of shape {shape}, got {fmt(out)}"
+        )
+    return out.astype(float)
+
+
+def _estimates(
+    actions: np.ndarray, rewards: np.ndarray, k: int, alpha: float | None, q0: float
+) -> np.ndarray:
+    """Q(a) of each run from its own actions and rewards: the sample mean of a's rewards (q0 if
+    never played), or with a constant step size (1 - alpha)^n q0 + sum_i alpha (1 - alpha)^(n-i) R_i."""
+    Q = np.full((actions.shape[0], k), q0)
+    for i in range(actions.shape[0]):
+        for a in range(k):
+            x = rewards[i, actions[i] == a]
+            n = x.size
+            if n == 0:
+                continue
+            if alpha is None:
+                Q[i, a] = x.mean()
+            else:
+                Q[i, a] = (1 - alpha) ** n * q0 + float(alpha * (1 - alpha) ** (n - 1 - np.arange(n)) @ x)
+    return Q
+
+
+@theorem(
+    id="bandit-bookkeeping",
+    title="The bandit loop's counts, estimates and regret are those of the actions it played",
+    statement=r"""
+Let $A_1, \dots, A_T$ and $R_1, \dots, R_T$ be the actions and rewards a run returns. Then its
+counts are $N(a) = \#\{t \le T : A_t = a\}$ (so $\sum_a N(a) = T$); its estimates are the
+sample means $Q(a) = \frac{1}{N(a)} \sum_{t:\,A_t = a} R_t$ (and $Q_1$ for an arm never played)
+for sample-average strategies, and
+$Q(a) = (1-\alpha)^{n} Q_1 + \sum_{i=1}^{n} \alpha (1-\alpha)^{n-i} R_{t_i}$ over the $n = N(a)$
+plays $t_1 < \dots < t_n$ of $a$ for a constant step size $\alpha$; its pseudo-regret is
+$\sum_{s \le t} \Delta_{A_s}$ and its realized regret $t \mu^* - \sum_{s \le t} R_s$ for every
+$t$; $A_t$ is marked optimal exactly when $\mu_{A_t} = \mu^*$ (every arm tied for the best
+mean counts); an arm of mean 0 or 1 of a Bernoulli bandit pays exactly its mean; and the same
+seed gives the same run. `pseudo_regret` and `realized_regret` compute the same curves.
+""",
+    source="Sutton & Barto (2018), section 2.4 (the simple bandit algorithm) and equations (2.3), "
+    "(2.6); Lattimore and Szepesvari (2020), section 4.5 (pseudo- and realized regret); " + NOTES,
+    uses=("run_bandit", "BernoulliBandit", "pseudo_regret", "realized_regret"),
+    strategy=_bookkeeping_examples(),
+    chapter="bandits",
+)
+def check_bandit_bookkeeping(ex: dict[str, Any], impl: Any) -> None:
+    means, steps, alpha, q0 = ex["means"], ex["steps"], ex["alpha"], ex["q0"]
+    runs, k = means.shape
+
+    def play() -> Any:
+        if ex["bernoulli"]:
+            bandit = call(impl, "BernoulliBandit", means.copy())
+        else:  # rewards N(mu, sigma^2) cannot be checked exactly: the bandit is not judged here
+            bandit = ref.GaussianBandit(means.copy(), ex["sigma"])
+        return call(
+            impl, "run_bandit", bandit, _reference_strategy(ex), steps, np.random.default_rng(ex["seed"])
+        )
+
+    res = play()
+    actions = _result_actions(res, runs, k, steps)
+    rewards = _field(res, "rewards", (runs, steps))
+    idx = np.arange(runs)[:, None]
+    mu = means[idx, actions]
+    if ex["bernoulli"]:
+        fixed = (mu == 0) | (mu == 1)
+        if np.any((rewards != 0) & (rewards != 1)) or np.any(rewards[fixed] != mu[fixed]):
+            t = np.argwhere(((rewards != 0) & (rewards != 1)) | (fixed & (rewards != mu)))[0]
+            raise TheoremViolation(
+                f"run {t[0]}, step {t[1] + 1}: arm {actions[t[0], t[1]]} of Bernoulli mean "
+                f"{float(mu[t[0], t[1]])} paid {float(rewards[t[0], t[1]])!r}; means {fmt(means)}"
+            )
+    # Floating-point error (u = EPS, M a bound on every |reward|, |Q_1| and |mu|):
+    # one incremental update Q + (R - Q)/n or Q + alpha (R - Q) errs by at most 4 u M and
+    # shrinks earlier errors by 1 - 1/n or 1 - alpha <= 1, so after at most T updates the
+    # estimate is within 4 u M T of its exact value, as is the mean computed here; a running
+    # sum of T terms of size M errs by at most u T^2 M. The tolerances take 4 times these.
+    M = 1.0 + float(np.max(np.abs(rewards), initial=0.0)) + abs(q0) + float(np.max(np.abs(means)))
+    tol_q = 16 * EPS * M * steps
+    tol_sum = 16 * EPS * M * steps * steps
+    counts = (actions[..., None] == np.arange(k)).sum(axis=1).astype(float)
+    N = _field(res, "N", (runs, k))
+    if np.any(N != counts):
+        i = int(np.argwhere(N != counts)[0][0])
+        raise TheoremViolation(
+            f"run {i}: N = {fmt(N[i])} (summing to {N[i].sum():g}), but the {steps} actions played "
+            f"{fmt(actions[i])} count {fmt(counts[i])}"
+        )
+    Q, Q_exact = _field(res, "Q", (runs, k)), _estimates(actions, rewards, k, alpha, q0)
+    if _sup(Q - Q_exact) > tol_q:
+        i, a = (int(x) for x in np.unravel_index(np.argmax(np.abs(Q - Q_exact)), Q.shape))
+        rule = "sample mean" if alpha is None else f"constant-step (alpha = {alpha}) average"
+        raise TheoremViolation(
+            f"run {i}: Q({a}) = {float(Q[i, a])!r}, but the {rule} of its rewards "
+            f"{fmt(rewards[i, actions[i] == a])} from Q_1 = {q0} is {float(Q_exact[i, a])!r}"
+        )
+    gaps = means.max(axis=1, keepdims=True) - means
+    pseudo = np.cumsum(gaps[idx, actions], axis=1)
+    realized = means.max(axis=1, keepdims=True) * np.arange(1, steps + 1) - np.cumsum(rewards, axis=1)
+    curves = [
+        ("run_bandit(...).pseudo_regret", _field(res, "pseudo_regret", (runs, steps)), pseudo),
+        ("run_bandit(...).regret", _field(res, "regret", (runs, steps)), realized),
+        ("pseudo_regret(means, actions)", call(impl, "pseudo_regret", means.copy(), actions.copy()), pseudo),
+        (
+            "realized_regret(means, rewards)",
+            call(impl, "realized_regret", means.copy(), rewards.copy()),
+            realized,
+        ),
+    ]
+    for what, got, exact in curves:
+        got = np.asarray(got, dtype=float)
+        if got.shape != exact.shape or not _sup(got - exact) <= tol_sum:
+            raise TheoremViolation(
+                f"{what} = {fmt(got)}, but recomputed from the actions {fmt(actions)} and rewards "
+                f"{fmt(rewards)} it is {fmt(exact)}; means {fmt(means)}"
+            )
+    optimal = np.asarray(getattr(res, "optimal", None))
+    if optimal.shape != (runs, steps) or np.any(optimal.astype(bool) != (gaps[idx, actions] == 0)):
+        raise TheoremViolation(
+            f"run_bandit(...).optimal = {fmt(optimal)}, but the arms of mean mu* (ties included) give "
+            f"{fmt(gaps[idx, actions] == 0)} for the actions {fmt(actions)}; means {fmt(means)}"
+        )
+    again = play()
+    for name in ("actions", "rewards", "Q", "N"):
+        if not np.array_equal(np.asarray(getattr(again, name, None)), np.asarray(getattr(res, name))):
+            raise TheoremViolation(f"two runs with the same seed {ex['seed']} returned different {name}")
+
+
+@st.composite
+def _tie_examples(draw: Any) -> dict[str, Any]:
+    k = draw(st.integers(2, 5))
+    return {  # small integers: ties between maximizers are common
+        "Q": np.array(draw(st.lists(st.integers(-1, 1), min_size=k, max_size=k)), float),
+        "N": np.array(draw(st.lists(st.integers(0, 3), min_size=k, max_size=k)), float),
+        "c": draw(st.sampled_from([0.0, 0.5, 1.0, math.sqrt(2.0), 2.0])),
+        "epsilon": draw(st.floats(0.0, 1.0)),
+        "t": draw(st.integers(1, 50)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+def _frequencies_match(
+    what: str, draws: np.ndarray, M: int, expected: np.ndarray, radius: float, state: str
+) -> None:
+    k = expected.size
+    if draws.shape != (M,) or np.any((draws < 0) | (draws >= k)):
+        raise TheoremViolation(f"{what}.select returned shape {draws.shape} or actions outside 0..{k - 1}")
+    freq = (draws[:, None] == np.arange(k)).mean(axis=0)
+    never = (expected == 0) & (freq > 0)
+    if np.any(never) or np.max(np.abs(freq - expected)) > radius:
+        a = int(np.argmax(never) if np.any(never) else np.argmax(np.abs(freq - expected)))
+        raise TheoremViolation(
+            f"{what} chose arm {a} with frequency {freq[a]:.4f} in {draws.size} draws from {state}; "
+            f"its probability is {expected[a]:.4f} (tolerance {radius:.4f}); all frequencies {fmt(freq)}"
+        )
+
+
+@theorem(
+    id="bandit-tie-rules",
+    title="UCB plays untried arms first, and UCB and epsilon-greedy break ties uniformly at random",
+    statement=r"""
+UCB's score of an arm is $+\infty$ while $N(a) = 0$ and $Q(a) + c \sqrt{\ln n / N(a)}$ after,
+with $n = \max(t - 1, 1)$ the plays so far; it plays an arm of maximal score, each of the $m$
+maximizers with probability $1/m$ (so every untried arm comes first, in random order).
+Epsilon-greedy plays each of the $m$ maximizers of $Q$ with probability
+$(1-\varepsilon)/m + \varepsilon/k$ and every other arm with probability $\varepsilon/k$.
+Checked on 4000 draws per state: no arm outside the maximizers is ever chosen where its
+probability is 0, and every frequency is within the Hoeffding radius of its probability,
+with false-failure probability at most $10^{-9}$ per example.
+""",
+    source=f"{AUER}, Figure 1 (UCB1: play each machine once, then the maximal index); Sutton & Barto "
+    "(2018), sections 2.2 and 2.7, equation (2.10) (ties broken randomly); " + NOTES,
+    uses=("UCB", "EpsilonGreedy"),
+    strategy=_tie_examples(),
+    chapter="bandits",
+)
+def check_bandit_tie_rules(ex: dict[str, Any], impl: Any) -> None:
+    Q, N, c, eps = ex["Q"], ex["N"], ex["c"], ex["epsilon"]
+    k, M = Q.size, 4000
+    rng = np.random.default_rng(ex["seed"])
+    # Hoeffding for each of the 2k frequencies (two strategies), union bound: total DELTA.
+    radius = math.sqrt(math.log(2 * 2 * k / DELTA) / (2 * M))
+
+    def state() -> ref.BanditState:
+        # BanditState is plain data: the implementation's select reads its Q, N and S.
+        return ref.BanditState(np.tile(Q, (M, 1)), np.tile(N, (M, 1)), np.tile(Q * N, (M, 1)))
+
+    t = int(N.sum()) + ex["t"]  # step t comes after the sum N(a) plays that the counts record
+    log_n = math.log(max(t - 1, 1))
+    with np.errstate(divide="ignore", invalid="ignore"):  # N = 0 is an untried arm: score +inf
+        bonus = c * np.sqrt(log_n / N)
+    scores = np.where(N > 0, Q + bonus, np.inf)
+    best = scores == scores.max() if np.isinf(scores.max()) else scores >= scores.max() - 1e-9
+    draws = np.asarray(call(impl, "UCB", c).select(state(), t, rng))
+    where = f"Q = {fmt(Q)}, N = {fmt(N)} at t = {t} (scores {fmt(scores)}, c = {c})"
+    # Arms of equal (Q, N) have equal scores (equal Q alone when the bonus c sqrt(ln n / N) is
+    # 0); two arms whose scores differ by under 1e-9 without that would be a near-tie whose
+    # winner rounding decides: then only the choice of a near-maximal arm is checked.
+    keys = {(float(q), float(n) if c * log_n > 0 else 0.0) for q, n in zip(Q[best], N[best], strict=True)}
+    if np.all(N[best] == 0) or len(keys) == 1:
+        _frequencies_match("UCB", draws, M, best / best.sum(), radius, where)
+    elif draws.shape != (M,) or not np.all(best[np.clip(draws, 0, k - 1)]):
+        raise TheoremViolation(f"UCB chose an arm of less than maximal score from {where}")
+    greedy = Q == Q.max()
+    expected = (1 - eps) * greedy / greedy.sum() + eps / k
+    draws = np.asarray(call(impl, "EpsilonGreedy", eps).select(state(), ex["t"], rng))
+    _frequencies_match(
+        "EpsilonGreedy", draws, M, expected, radius, f"Q = {fmt(Q)} (epsilon = {eps}, t = {ex['t']})"
+    )
 
 
 # ---------------------------------------------------------------------------- Bayes and averages

@@ -1,11 +1,18 @@
 """Theorems of continuous-state MDPs and linear value-function approximation.
 
 The notes' section 4 (discretization, model learning, fitted value iteration) and the
-facts that explain it: the LQR oracle for fitted value iteration, least-squares model
-recovery, convergence of discretization, Gordon's averagers, the Tsitsiklis-Van Roy
-divergence example, and the TD fixed point. Every check raises TheoremViolation when its
-statement is false for ``impl``; ``tests/test_continuous_checks_can_fail.py`` shows each
-one catching a plausible bug.
+facts that explain it: the LQR oracle for fitted value iteration and discounted LQR as the
+undiscounted regulator of the scaled system, least-squares model recovery and the unbiased
+noise covariance, the nearest vertex of a grid and convergence of discretization, fitted
+value and Q-iteration as exact value iteration on a finite MDP, Gordon's averagers, the
+Tsitsiklis-Van Roy divergence example; and for linear function approximation, tile coding,
+the stationary distribution, linear TD(0)'s expected update and the TD fixed point. Every
+check raises TheoremViolation when its statement is false for ``impl``;
+``tests/test_continuous_checks_can_fail.py`` shows each one catching a plausible bug.
+
+The oracles are independent of the code under test: scipy's Riccati and Lyapunov solvers,
+numpy's linear solves and eigenvectors, brute force, or the equation written out in a few
+lines of numpy in the check; each tolerance is derived next to it.
 
 Inputs that must be "in general position" (sample states for a regression, random
 features) are drawn by numpy from a seed that Hypothesis chooses, and stored in the
@@ -39,9 +46,20 @@ def _sup(x: np.ndarray) -> float:
     return float(np.max(np.abs(x), initial=0.0))
 
 
+def _norm(x: np.ndarray) -> float:
+    """The spectral norm of a matrix (the Euclidean norm of a vector)."""
+    return float(np.linalg.norm(x, 2))
+
+
+def _conditioned(rng: np.random.Generator, size: int) -> np.ndarray:
+    """A random invertible matrix with singular values in [0.5, 2] (condition number <= 4)."""
+    U, _ = np.linalg.qr(rng.normal(size=(size, size)))
+    return np.asarray(U * rng.uniform(0.5, 2.0, size=size))
+
+
 # ---------------------------------------------------------------------------- LQR oracle
 @st.composite
-def _lqr_problem(draw: Any) -> dict[str, Any]:
+def _lqr_problem(draw: Any, max_gamma: float = 0.95) -> dict[str, Any]:
     rng = np.random.default_rng(draw(seeds))
     d = draw(st.integers(1, 3))
     m = draw(st.integers(1, 2))
@@ -57,7 +75,7 @@ def _lqr_problem(draw: Any) -> dict[str, Any]:
         "B": B,
         "Q": L @ L.T / d + 0.1 * np.eye(d),
         "R": Lr @ Lr.T / m + 0.1 * np.eye(m),
-        "gamma": draw(st.floats(0.3, 0.95)),
+        "gamma": draw(st.floats(0.3, max_gamma)),
         "sigma": draw(st.sampled_from([0.0, 0.1, 0.5])),
         "states": rng.uniform(-1.0, 1.0, size=(2 * p + 2, d)),
     }
@@ -102,6 +120,80 @@ def check_lqr_fitted_vi(ex: dict[str, Any], impl: Any) -> None:
     if abs(c - c_star) > tol * (1 + abs(c_star)):
         raise TheoremViolation(
             f"the fitted constant is {c!r}, but -gamma/(1-gamma) sigma^2 tr P = {c_star!r}"
+        )
+
+
+@theorem(
+    id="discounted-lqr-riccati",
+    title="Discounted LQR is the undiscounted regulator of the scaled system",
+    statement=r"""
+For $s_{t+1} = A s_t + B a_t$ and the cost $\sum_t \gamma^t (s_t^\top Q s_t + a_t^\top R a_t)$ with
+$Q, R \succ 0$, the substitution $\tilde s_t = \gamma^{t/2} s_t$, $\tilde a_t = \gamma^{t/2} a_t$
+gives $\tilde s_{t+1} = \sqrt\gamma A \tilde s_t + \sqrt\gamma B \tilde a_t$ and the undiscounted
+cost $\sum_t \tilde s_t^\top Q \tilde s_t + \tilde a_t^\top R \tilde a_t$. So the cost-to-go is
+$s^\top P s$ with $P$ the stabilizing solution of the algebraic Riccati equation of
+$(\sqrt\gamma A, \sqrt\gamma B, Q, R)$,
+$P = Q + \gamma A^\top P A - \gamma^2 A^\top P B (R + \gamma B^\top P B)^{-1} B^\top P A$, the
+optimal action is $a = -Ks$ with $K = \gamma (R + \gamma B^\top P B)^{-1} B^\top P A$, and the
+policy $a = -Ks$ has exactly this cost-to-go:
+$P = Q + K^\top R K + \gamma (A - BK)^\top P (A - BK)$.
+""",
+    source="Bertsekas (2017), Dynamic Programming and Optimal Control I, section 3.1 (linear systems "
+    f"and quadratic cost, the Riccati equation); {NOTES}, section 4 and the LQR notes",
+    uses=("discounted_lqr",),
+    strategy=_lqr_problem(max_gamma=1.0),
+    chapter="fitted-value-iteration",
+)
+def check_discounted_lqr(ex: dict[str, Any], impl: Any) -> None:
+    A, B, Q, R, g = ex["A"], ex["B"], ex["Q"], ex["R"], ex["gamma"]
+    d, m = B.shape
+    As, Bs = math.sqrt(g) * A, math.sqrt(g) * B
+    P_star = scipy.linalg.solve_discrete_are(As, Bs, Q, R)
+    H = R + Bs.T @ P_star @ Bs
+    K_star = np.linalg.solve(H, Bs.T @ P_star @ As)  # the undiscounted gain of the scaled system
+    out = call(impl, "discounted_lqr", A.copy(), B.copy(), Q.copy(), R.copy(), g)
+    try:
+        P_out, K_out = out
+    except (TypeError, ValueError) as exc:
+        raise TheoremViolation(f"discounted_lqr returned {out!r}, not a pair (P, K)") from exc
+    P, K = matrix(P_out, (d, d), "P"), matrix(K_out, (m, d), "K")
+
+    def kappa(K_: np.ndarray) -> float:
+        """||L^{-1}|| for L(X) = X - gamma (A - BK)^T X (A - BK): ||sum_j gamma^j (A_K^T)^j A_K^j||."""
+        return float(np.linalg.norm(scipy.linalg.solve_discrete_lyapunov(As.T - K_.T @ Bs.T, np.eye(d)), 2))
+
+    # Tolerances. At the optimum the Riccati map's derivative is X -> gamma A_K^T X A_K
+    # (envelope theorem), so a matrix with Riccati residual e is within kappa e of P, kappa =
+    # ||L^{-1}|| as above (L^{-1} is a positive map: |X| <= ||X|| I gives ||L^{-1} X|| <=
+    # ||X|| ||L^{-1} I||). A backward-stable solve of a d <= 3 problem leaves e of order
+    # 10 u (1 + ||P||) ~ 1e-15 (1 + ||P||); 1e-9 kappa (1 + ||P||) allows a factor 1e5 (room
+    # for an iterative solver stopped at a relative residual of 1e-10). Then from
+    # K = H^{-1} G, H = R + gamma B^T P B, G = gamma B^T P A:
+    # ||dK|| <= ||H^{-1}|| gamma ||B|| ||dP|| (||A|| + ||B|| ||K||).
+    tol_P = 1e-9 * kappa(K_star) * (1.0 + _norm(P_star))
+    tol_K = tol_P * _norm(np.linalg.inv(H)) * g * _norm(B) * (_norm(A) + _norm(B) * _norm(K_star)) + 1e-12 * (
+        1.0 + _norm(K_star)
+    )
+    if _sup(P - P_star) > tol_P:
+        raise TheoremViolation(
+            f"P = {fmt(P)}, but the Riccati solution of (sqrt(gamma) A, sqrt(gamma) B, Q, R) is "
+            f"{fmt(P_star)} (gamma = {g}; tolerance {tol_P:.3g})"
+        )
+    if _sup(K - K_star) > tol_K:
+        raise TheoremViolation(
+            f"K = {fmt(K)}, but gamma (R + gamma B^T P B)^-1 B^T P A = {fmt(K_star)} (gamma = {g})"
+        )
+    # The cost-to-go of a = -K s: P_K = Q + K^T R K + gamma (A - BK)^T P_K (A - BK), a
+    # Lyapunov equation, solvable when sqrt(gamma) (A - BK) is stable; it equals P up to the
+    # same kind of tolerance (its solve is conditioned by kappa(K)).
+    closed = As - Bs @ K
+    if np.max(np.abs(np.linalg.eigvals(closed))) >= 1:
+        raise TheoremViolation(f"a = -K s with K = {fmt(K)} does not stabilize sqrt(gamma) (A - BK)")
+    P_K = scipy.linalg.solve_discrete_lyapunov(closed.T, Q + K.T @ R @ K)
+    tol_cost = 1e-9 * kappa(K) * (1.0 + _norm(P_star))
+    if _sup(P_K - P_star) > tol_cost:
+        raise TheoremViolation(
+            f"the policy a = -K s costs s^T P_K s with P_K = {fmt(P_K)}, not the optimal P = {fmt(P_star)}"
         )
 
 
@@ -172,6 +264,96 @@ def check_model_recovery(ex: dict[str, Any], impl: Any) -> None:
             )
 
 
+@st.composite
+def _regression_design(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    d = draw(st.integers(1, 3))
+    m = draw(st.integers(1, 2))
+    p = d + m
+    n = p + draw(st.integers(1, 8))
+    U, _ = np.linalg.qr(rng.normal(size=(n, p)))
+    X = U @ _conditioned(rng, p) * math.sqrt(n)  # singular values in [0.5, 2] sqrt(n): condition <= 4
+    L = rng.normal(size=(d, d))
+    return {
+        "A": rng.uniform(-1, 1, size=(d, d)),
+        "B": rng.uniform(-1, 1, size=(d, m)),
+        "Sigma": L @ L.T / d + draw(st.sampled_from([0.01, 0.5])) * np.eye(d),
+        "s_t": X[:, :d],
+        "a_t": X[:, d:],
+    }
+
+
+@theorem(
+    id="noise-covariance-unbiased",
+    title="Least-squares model learning is unbiased, and so is the residual covariance over n - p",
+    statement=r"""
+Let $s_{t+1} = A s_t + B a_t + \varepsilon_t$, $t = 1..n$, with $\varepsilon_t$ independent, mean 0,
+covariance $\Sigma$, inputs $x_t = (s_t, a_t) \in \mathbb R^p$ fixed, design $X$ of rank $p < n$.
+The least-squares fit $\hat\Theta = [\hat A\ \hat B]$ has $\mathbb E \hat\Theta = \Theta$ and
+$\operatorname{Cov}(\hat\theta_i, \hat\theta_j) = \Sigma_{ij} (X^\top X)^{-1}$ for its rows, and
+its residuals $E = (I - H)\varepsilon$ have $\mathbb E[E^\top E] = \operatorname{tr}(I - H)\,\Sigma =
+(n - p)\Sigma$, so $\hat\Sigma = E^\top E / (n - p)$ is unbiased (over $n$ it is biased by
+$(n - p)/n$). The estimators are polynomials of degree at most 2 in the noise, so their
+expectations depend only on its mean and covariance; the check computes them exactly, as the
+average over the $2nd$ noise matrices $\pm\sqrt{nd}\, e_t (L e_j)^\top$ ($LL^\top = \Sigma$), which
+have the same first two moments.
+""",
+    source=f"{NOTES}, section 4.2.1 (model learning with noise); Seber and Lee (2003), Linear "
+    "Regression Analysis, chapter 3 (the moments of the least-squares estimate, and E[RSS / (n - p)] = "
+    "sigma^2)",
+    uses=("fit_linear_model", "noise_covariance"),
+    strategy=_regression_design(),
+    chapter="continuous-state",
+)
+def check_noise_covariance(ex: dict[str, Any], impl: Any) -> None:
+    A, B, Sigma, s, a = ex["A"], ex["B"], ex["Sigma"], ex["s_t"], ex["a_t"]
+    d, m = B.shape
+    n, p = s.shape[0], d + m
+    L = np.linalg.cholesky(Sigma)
+    mean_next = s @ A.T + a @ B.T
+    theta = np.hstack([A, B])
+    sum_theta, sum_cov, sum_sigma = np.zeros((d, p)), np.zeros((d * p, d * p)), np.zeros((d, d))
+    for t in range(n):
+        for j in range(d):
+            for sign in (1.0, -1.0):
+                eps = np.zeros((n, d))
+                eps[t] = sign * math.sqrt(n * d) * L[:, j]
+                y = mean_next + eps
+                A_hat, B_hat = call(impl, "fit_linear_model", s.copy(), a.copy(), y.copy())
+                A_hat, B_hat = matrix(A_hat, (d, d), "A_hat"), matrix(B_hat, (d, m), "B_hat")
+                E = y - s @ A_hat.T - a @ B_hat.T
+                sum_sigma += matrix(call(impl, "noise_covariance", E, p), (d, d), "Sigma_hat")
+                err = (np.hstack([A_hat, B_hat]) - theta).ravel()
+                sum_theta += np.hstack([A_hat, B_hat])
+                sum_cov += np.outer(err, err)
+    count = 2 * n * d
+    X = np.hstack([s, a])
+    # Floating-point error: each fit is a least-squares solve with cond(X) <= 4 and a
+    # right-hand side of norm at most y_max = |X| |Theta| + sqrt(n d) ||L||, so its
+    # coefficients err by at most c n p u cond(X)^2 y_max / sigma_min(X) and its residuals by
+    # c n p u cond(X) y_max (Higham 2002, chapter 20, c ~ 10); products of two such
+    # quantities err by at most 10 * 16 * u n p (1 + y_max)^2 ~ 3.5e-14 scale. The tolerance
+    # is 1e-12 scale, about 30 times that; the averages of the wrong denominator n differ by
+    # (p/n) Sigma, at least 0.01 p/n.
+    y_max = _norm(X) * _norm(theta) + math.sqrt(n * d) * _norm(L)
+    scale = (1.0 + y_max) ** 2 * n * p
+    checks = [
+        ("the mean of (A_hat, B_hat)", sum_theta / count, theta),
+        (
+            "the covariance of the rows of (A_hat, B_hat)",
+            sum_cov / count,
+            np.kron(Sigma, np.linalg.inv(X.T @ X)),
+        ),
+        ("the mean of Sigma_hat", sum_sigma / count, Sigma),
+    ]
+    for what, got, expected in checks:
+        if _sup(got - expected) > 1e-12 * scale:
+            raise TheoremViolation(
+                f"over noise with covariance Sigma = {fmt(Sigma)} and n = {n}, p = {p}: {what} is "
+                f"{fmt(got)}, but it must be {fmt(expected)} (difference {_sup(got - expected):.3g})"
+            )
+
+
 # ---------------------------------------------------------------------------- discretization
 @st.composite
 def _scaling_problem(draw: Any) -> dict[str, Any]:
@@ -233,6 +415,234 @@ def check_discretization(ex: dict[str, Any], impl: Any) -> None:
             )
 
 
+# ---------------------------------------------------------------------------- fitted VI, exact case
+@st.composite
+def _finite_fvi_problem(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    n = draw(st.integers(1, 6))
+    A = draw(st.integers(1, 3))
+    k = draw(st.integers(1, 3))
+    succ = rng.integers(0, n, size=(n, A, k))
+    done = rng.random((n, A, k)) < draw(st.sampled_from([0.0, 0.2, 0.5]))
+    if A >= 2 and draw(st.booleans()):  # the last action repeats action 0: exact ties
+        succ[:, -1], done[:, -1] = succ[:, 0], done[:, 0]
+    return {
+        "succ": succ,
+        "done": done,
+        "R": rng.integers(-3, 4, size=n).astype(float),
+        "gamma": draw(st.floats(0.0, 0.95)),
+        "iterations": draw(st.integers(0, 25)),
+        "F": _conditioned(rng, n),
+        "theta0": rng.normal(size=n) * draw(st.sampled_from([0.0, 3.0])),
+        "G": _conditioned(rng, n * A),
+        "q_theta0": rng.normal(size=n * A) * draw(st.sampled_from([0.0, 3.0])),
+        "r_sa": rng.normal(size=(n, A)) * 5,
+        "v_next": rng.normal(size=(n, A, k)) * 5,
+    }
+
+
+def _expected_next(V: np.ndarray, succ: np.ndarray, done: np.ndarray) -> np.ndarray:
+    """(1/k) sum_j V(s'_j) over the k listed successors of each (s, a), terminal ones counting 0."""
+    return np.where(done, 0.0, V[succ]).mean(axis=2)
+
+
+@theorem(
+    id="fitted-vi-exact-on-finite-mdp",
+    title="With a basis of the values, fitted value iteration and fitted Q-iteration are value iteration",
+    statement=r"""
+Let the sample states be all $n$ states of a finite MDP whose model lists, for each $(s, a)$,
+$k$ successors $s'_{sa1}, \dots, s'_{sak}$ (so $P_{sa}$ is their empirical distribution;
+terminal successors have value 0), with reward $R(s)$, and let $\phi$ be an invertible linear
+map of the one-hot features ($\Phi = F$ invertible). Then the least-squares fit is exact, so
+fitted value iteration's $V_t = \Phi\theta_t$ is value iteration,
+$V_{t+1}(s) = \max_a \big[R(s) + \gamma \frac1k \sum_j V_t(s'_{saj})\big]$, from $V_0 = \Phi\theta_0$;
+each target is $y = \max_a [R + \gamma \frac1k \sum_j v_j]$ (a maximum over actions, not an
+average); fitted Q-iteration with features of $(s, a)$ likewise is Q-iteration,
+$Q_{t+1}(s, a) = R(s) + \gamma \frac1k \sum_j \max_{a'} Q_t(s'_{saj}, a')$; and the greedy policy
+of $V$ is $\arg\max_a \frac1k \sum_j V(s'_{saj})$, ties going to the lowest action. The oracle is
+value iteration written in the check.
+""",
+    source=f"{NOTES}, section 4.2.2 (fitted value iteration and its greedy policy); Ernst, Geurts and "
+    "Wehenkel (2005), Tree-based batch mode reinforcement learning (fitted Q-iteration); Gordon "
+    "(1995) (a tabular representation is an exact averager)",
+    uses=("fitted_value_iteration", "fitted_vi_targets", "fitted_q_iteration", "greedy_actions"),
+    strategy=_finite_fvi_problem(),
+    chapter="fitted-value-iteration",
+)
+def check_fitted_vi_exact(ex: dict[str, Any], impl: Any) -> None:
+    succ, done, R, g, K = ex["succ"], ex["done"], ex["R"], ex["gamma"], ex["iterations"]
+    n, A, k = succ.shape
+    F, G = ex["F"], ex["G"]
+    states = np.arange(n, dtype=float)[:, None]  # state i of the finite MDP is the point i
+
+    def features(s: np.ndarray) -> np.ndarray:
+        return (np.asarray(s)[:, :1] == np.arange(n)).astype(float) @ F
+
+    def sample_next(
+        s: np.ndarray, a: int, k_: int, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        i = np.rint(np.asarray(s)[:, 0]).astype(np.int64)  # the model lists the successors: no sampling
+        return succ[i, a, :k_, None].astype(float), done[i, a, :k_]
+
+    # Floating-point error: a backup errs by at most (k + 4) u (|R| + |V|) and the fit, a
+    # solve with F (condition number <= 4), by at most 10 n u 4 |y|; errors shrink by gamma
+    # each iteration, so V_t errs by at most 50 n (k + 4) u V_max / (1 - gamma) <= 6e-11 V_max
+    # with V_max = |V_0| + max|R| / (1 - gamma). The tolerance is 1e-9 (1 + V_max).
+    v_max = _sup(F @ ex["theta0"]) + _sup(ex["G"] @ ex["q_theta0"]) + _sup(R) / (1 - g)
+    tol = 1e-9 * (1.0 + v_max)
+    r_sa, v_next = ex["r_sa"], ex["v_next"]
+    for r in (r_sa[:, 0], r_sa):  # R(s) of the notes, and R(s, a)
+        y = vector(call(impl, "fitted_vi_targets", r.copy(), v_next.copy(), g), n, "fitted_vi_targets")
+        expected = np.max((r if r.ndim == 2 else r[:, None]) + g * v_next.mean(axis=2), axis=1)
+        if _sup(y - expected) > 1e-12 * (1 + _sup(r) + _sup(v_next)):
+            raise TheoremViolation(
+                f"fitted_vi_targets = {fmt(y)}, but max_a [R + gamma mean_j v] = {fmt(expected)} "
+                f"for R = {fmt(r)}, v_next = {fmt(v_next)}, gamma = {g}"
+            )
+    res = call(
+        impl,
+        "fitted_value_iteration",
+        states.copy(),
+        A,
+        sample_next,
+        lambda s: R[np.rint(np.asarray(s)[:, 0]).astype(np.int64)],
+        features,
+        g,
+        K,
+        np.random.default_rng(0),
+        k=k,
+        theta0=ex["theta0"].copy(),
+    )
+    thetas = np.asarray(res.thetas, dtype=float)
+    if thetas.shape != (K + 1, n) or not np.all(np.isfinite(thetas)):
+        raise TheoremViolation(
+            f"expected {K + 1} finite iterates theta_0..theta_K of size {n}, got {thetas.shape}"
+        )
+    V = F @ ex["theta0"]
+    for t in range(K + 1):
+        if t:
+            V = np.max(R[:, None] + g * _expected_next(V, succ, done), axis=1)
+        got = F @ thetas[t]
+        if _sup(got - V) > tol:
+            raise TheoremViolation(
+                f"after {t} iterations Phi theta = {fmt(got)}, but value iteration gives {fmt(V)}; "
+                f"successors {fmt(succ)} (terminal {fmt(done)}), R = {fmt(R)}, gamma = {g}"
+            )
+    q = _expected_next(V, succ, done)  # V = V_K of the value iteration above
+    theta = np.linalg.solve(F, V)
+    rng = np.random.default_rng(0)
+    pi = np.asarray(call(impl, "greedy_actions", states.copy(), A, sample_next, features, theta, rng, k=k))
+    if pi.shape != (n,) or not np.issubdtype(pi.dtype, np.integer) or np.any((pi < 0) | (pi >= A)):
+        raise TheoremViolation(f"greedy_actions returned {fmt(pi)}, not {n} actions in 0..{A - 1}")
+    for i in range(n):
+        a = int(pi[i])
+        if q[i, a] < q[i].max() - tol:
+            raise TheoremViolation(
+                f"greedy_actions chose {a} in state {i}, whose mean next value {q[i, a]:.6g} is below "
+                f"max_a {q[i].max():.6g} (values {fmt(q[i])}; V = {fmt(V)})"
+            )
+        twins = [
+            b
+            for b in range(a)
+            if np.array_equal(succ[i, b], succ[i, a]) and np.array_equal(done[i, b], done[i, a])
+        ]
+        if twins:
+            raise TheoremViolation(
+                f"greedy_actions chose {a} in state {i}, but action {twins[0]} has the same successors "
+                f"{fmt(succ[i, a])}, so the two tie and the lowest action is the rule"
+            )
+    # Fitted Q-iteration on the batch of all n A k transitions: one-hot (s, a) features times G.
+    rows = np.arange(n * A * k)
+    s_of, a_of, j_of = np.unravel_index(rows, (n, A, k))
+    one_hot = np.eye(n * A)
+    phi_sa = one_hot[s_of * A + a_of] @ G
+    nxt = succ[s_of, a_of, j_of]
+    phi_next = one_hot[(nxt[:, None] * A + np.arange(A))] @ G  # (n A k, A, n A)
+    discount = np.where(done[s_of, a_of, j_of], 0.0, g)
+    fqi = call(impl, "fitted_q_iteration", phi_sa, R[s_of], phi_next, discount, K, ex["q_theta0"].copy())
+    q_thetas = np.asarray(fqi.thetas, dtype=float)
+    if q_thetas.shape != (K + 1, n * A) or not np.all(np.isfinite(q_thetas)):
+        raise TheoremViolation(f"expected {K + 1} finite iterates of size {n * A}, got {q_thetas.shape}")
+    Qt = (G @ ex["q_theta0"]).reshape(n, A)
+    for t in range(K + 1):
+        if t:
+            Qt = R[:, None] + g * _expected_next(Qt.max(axis=1), succ, done)
+        got = (G @ q_thetas[t]).reshape(n, A)
+        if _sup(got - Qt) > tol:
+            raise TheoremViolation(
+                f"after {t} iterations fitted Q-iteration has Q = {fmt(got)}, but Q-iteration gives "
+                f"{fmt(Qt)}; successors {fmt(succ)} (terminal {fmt(done)}), R = {fmt(R)}, gamma = {g}"
+            )
+
+
+# ---------------------------------------------------------------------------- nearest vertex
+@st.composite
+def _grid_queries(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    d = draw(st.integers(1, 3))
+    low = rng.uniform(-3, 3, size=d)
+    high = low + rng.uniform(0.1, 5, size=d)
+    res = rng.integers(2, 6, size=d)
+    n = draw(st.integers(1, 20))
+    pad = 0.25 * (high - low)
+    states = rng.uniform(low - pad, high + pad, size=(n, d))  # some outside the box
+    return {
+        "low": low,
+        "high": high,
+        "resolution": int(res[0]) if draw(st.booleans()) else res,  # one k for every axis, or one per axis
+        "states": states,
+    }
+
+
+@theorem(
+    id="nearest-vertex",
+    title="The nearest vertex of a grid is found by rounding, not by flooring",
+    statement=r"""
+On the grid with the $k_i$ coordinates $\mathrm{low}_i + j\,h_i$, $j = 0..k_i - 1$,
+$h_i = (\mathrm{high}_i - \mathrm{low}_i)/(k_i - 1)$, in dimension $i$ (vertex index in C order:
+the last dimension varies fastest), the vertex nearest to $s$ in the Euclidean norm, after
+clipping $s$ onto the box, is the one whose coordinates round $(s_i - \mathrm{low}_i)/h_i$ to the
+nearest integer: $\|s - x_{\mathrm{nv}(s)}\| = \min_j \|s - x_j\|$. The oracle is the minimum over
+all vertices (any of several equally near vertices is accepted).
+""",
+    source=f"{NOTES}, section 4.1 (discretization: each state is represented by its grid cell)",
+    uses=("nearest_vertex",),
+    strategy=_grid_queries(),
+    chapter="continuous-state",
+)
+def check_nearest_vertex(ex: dict[str, Any], impl: Any) -> None:
+    low, high, res, s = ex["low"], ex["high"], ex["resolution"], ex["states"]
+    d = low.size
+    k = np.broadcast_to(np.asarray(res), (d,))
+    multi = np.indices(tuple(k)).reshape(d, -1).T  # row j: the multi-index of vertex j, C order
+    X = low + multi * (high - low) / (k - 1)
+    clipped = np.clip(s, low, high)
+    dist = np.linalg.norm(clipped[:, None, :] - X[None], axis=2)  # (n, prod k)
+    j = np.asarray(call(impl, "nearest_vertex", s.copy(), low.copy(), high.copy(), res))
+    if (
+        j.shape != (s.shape[0],)
+        or not np.issubdtype(j.dtype, np.integer)
+        or np.any((j < 0) | (j >= X.shape[0]))
+    ):
+        raise TheoremViolation(
+            f"nearest_vertex returned {fmt(j)}, not {s.shape[0]} indices in 0..{X.shape[0] - 1}"
+        )
+    # A coordinate low + j h is computed with error at most 3 u (|low| + |high|), in the
+    # reference and here, so distances agree to 6 u sqrt(d) (|low| + |high|); 16 u sqrt(d) (1 +
+    # |low| + |high|) is the tolerance below which two vertices count as equally near.
+    tol = 16 * float(np.finfo(float).eps) * math.sqrt(d) * (1.0 + _sup(low) + _sup(high))
+    got = dist[np.arange(s.shape[0]), j]
+    bad = np.flatnonzero(got > dist.min(axis=1) + tol)
+    if bad.size:
+        i = int(bad[0])
+        best = int(np.argmin(dist[i]))
+        raise TheoremViolation(
+            f"nearest_vertex({fmt(s[i])}) = {int(j[i])}, the vertex {fmt(X[j[i]])} at distance {got[i]:.6g}, "
+            f"but vertex {best} = {fmt(X[best])} is at distance {dist[i, best]:.6g} (grid {fmt(low)}.."
+            f"{fmt(high)}, {fmt(k)} vertices per dimension)"
+        )
+
+
 # ---------------------------------------------------------------------------- averagers
 @st.composite
 def _averager_problem(draw: Any) -> dict[str, Any]:
@@ -241,8 +651,11 @@ def _averager_problem(draw: Any) -> dict[str, Any]:
     d = draw(st.integers(1, 2))
     A = draw(st.integers(1, 3))
     k = draw(st.integers(1, 3))
+    states = rng.uniform(-1, 1, size=(n, d))
+    if draw(st.booleans()):  # two equal sample states: the nearest neighbour is a tie
+        states[-1] = states[0]
     return {
-        "states": rng.uniform(-1, 1, size=(n, d)),
+        "states": states,
         "next_states": rng.uniform(-1.2, 1.2, size=(n, A, k, d)),
         "r_s": rng.uniform(-10, 10, size=n),
         "gamma": draw(st.floats(0.0, 0.99)),
@@ -257,11 +670,17 @@ def _averager_problem(draw: Any) -> dict[str, Any]:
     id="averager-fitted-vi-contraction",
     title="Fitted value iteration with an averager is a contraction",
     statement=r"""
-Let $\hat V(s) = \sum_j w_j(s)\, v_j$ with $w_j(s) \ge 0$, $\sum_j w_j(s) = 1$ (kernel or
-nearest-neighbour weights over the sample states $s^{(j)}$). Then the fitted value iteration
-map $(T v)_i = \max_a \big[R(s^{(i)}) + \gamma \frac1k \sum_{l} \hat V(s'_{ial})\big]$ satisfies
-$\|T v - T u\|_\infty \le \gamma \|v - u\|_\infty$, so the iterates converge to its unique
-fixed point with $\|v_{t+1} - v_t\|_\infty \le \gamma \|v_t - v_{t-1}\|_\infty$.
+Let $\hat V(s) = \sum_j w_j(s)\, v_j$ over the sample states $s^{(j)}$, with the Gaussian kernel
+weights $w_j(s) = e^{-\|s - s^{(j)}\|^2 / (2b^2)} / \sum_l e^{-\|s - s^{(l)}\|^2 / (2b^2)}$ (bandwidth
+$b$) or the nearest-neighbour weights $w_j(s) = 1$ for the nearest $s^{(j)}$ (ties to the lowest
+$j$), 0 otherwise: $w_j(s) \ge 0$, $\sum_j w_j(s) = 1$, an averager. The fitted value iteration
+map $(T v)_i = \max_a \big[R(s^{(i)}) + \gamma \frac1k \sum_{l} \hat V(s'_{ial})\big]$ is then the
+Bellman optimality operator of the finite MDP on the sample states with
+$P_{ia}(j) = \frac1k \sum_l w_j(s'_{ial})$, so
+$\|T v - T u\|_\infty \le \gamma \|v - u\|_\infty$ and the iterates $v_{t+1} = T v_t$ converge to
+its unique fixed point with $\|v_{t+1} - v_t\|_\infty \le \gamma \|v_t - v_{t-1}\|_\infty$. The
+check tests the weights, $T$ and 30 iterates against these formulas written in the check, and
+the two inequalities.
 """,
     source="Gordon (1995), Stable function approximation in dynamic programming, Theorem 4.1; "
     f"{NOTES}, section 4.2.2",
@@ -270,21 +689,72 @@ fixed point with $\|v_{t+1} - v_t\|_\infty \le \gamma \|v_t - v_{t-1}\|_\infty$.
     chapter="fitted-value-iteration",
 )
 def check_averager(ex: dict[str, Any], impl: Any) -> None:
-    X, Y, g = ex["states"], ex["next_states"], ex["gamma"]
+    X, Y, g, r, v = ex["states"], ex["next_states"], ex["gamma"], ex["r_s"], ex["v"]
     n, A, k, d = Y.shape
     flat = Y.reshape(-1, d)
+    sq = ((flat[:, None, :] - X[None]) ** 2).sum(axis=2)  # (n A k, n) squared distances
     if ex["kernel"]:
-        W = call(impl, "kernel_weights", flat, X.copy(), ex["bandwidth"])
+        b = ex["bandwidth"]
+        W = matrix(call(impl, "kernel_weights", flat.copy(), X.copy(), b), sq.shape, "kernel_weights")
+        logk = -sq / (2 * b * b)
+        expected = np.exp(logk - logk.max(axis=1, keepdims=True))
+        expected /= expected.sum(axis=1, keepdims=True)
+        # exp(z) of a z computed with error 4 u |z| has relative error 5 u |z|, and the
+        # normalization adds n u: the weights agree to 1e-13 (1 + max |z|), 100 times that.
+        if _sup(W - expected) > 1e-13 * (1.0 + _sup(logk)):
+            q = int(np.argmax(np.abs(W - expected).max(axis=1)))
+            raise TheoremViolation(
+                f"kernel_weights of the point {fmt(flat[q])} are {fmt(W[q])}, but exp(-||x - c||^2 / "
+                f"(2 b^2)) normalized over the centers {fmt(X)} gives {fmt(expected[q])} (b = {b})"
+            )
     else:
-        W = call(impl, "nearest_neighbour_weights", flat, X.copy())
-    W = matrix(W, (n * A * k, n), "weights").reshape(n, A, k, n)
-    Tv = vector(call(impl, "averager_backup", ex["v"].copy(), ex["r_s"].copy(), W, g), n, "T v")
-    Tu = vector(call(impl, "averager_backup", ex["u"].copy(), ex["r_s"].copy(), W, g), n, "T u")
-    lhs, rhs = _sup(Tv - Tu), g * _sup(ex["v"] - ex["u"])
+        W = matrix(call(impl, "nearest_neighbour_weights", flat.copy(), X.copy()), sq.shape, "weights")
+        chosen = np.argmax(W, axis=1)
+        one_hot = np.all((W == 0) | (W == 1), axis=1) & (W.sum(axis=1) == 1)
+        # A squared distance between points of [-1.2, 1.2]^2 is computed to 16 u (|x|^2 + |c|^2)
+        # < 2e-14 in any order of the sums; 1e-12 is the tolerance for "equally near". The
+        # lowest-index rule is enforced among equal centers, which tie exactly.
+        far = sq[np.arange(sq.shape[0]), chosen] > sq.min(axis=1) + 1e-12
+        lower_twin = [
+            bool(np.any(np.all(X[: chosen[q]] == X[chosen[q]], axis=1))) for q in range(sq.shape[0])
+        ]
+        bad = np.flatnonzero(~one_hot | far | np.array(lower_twin))
+        if bad.size:
+            q = int(bad[0])
+            raise TheoremViolation(
+                f"nearest_neighbour_weights of the point {fmt(flat[q])} are {fmt(W[q])}, but the nearest "
+                f"center (the lowest index among equal ones) is {int(np.argmin(sq[q]))} of {fmt(X)}"
+            )
+        W = np.eye(n)[np.argmin(sq, axis=1)]  # np.argmin: the lowest index among ties
+    W = W.reshape(n, A, k, n)
+
+    def backup(x: np.ndarray) -> np.ndarray:
+        return np.max(r[:, None] + g * (W @ x).mean(axis=2), axis=1)
+
+    # T v sums n k <= 24 products of size |v|: rounding below 30 u (|r| + |v|); the iterates
+    # shrink earlier errors by gamma, so 30 of them err by at most 30 u (|r| + |v|) / (1 - gamma).
+    scale = (1.0 + _sup(r) / (1 - g) + _sup(v) + _sup(ex["u"])) / (1 - g)
+    Tv = vector(call(impl, "averager_backup", v.copy(), r.copy(), W.copy(), g), n, "T v")
+    Tu = vector(call(impl, "averager_backup", ex["u"].copy(), r.copy(), W.copy(), g), n, "T u")
+    if _sup(Tv - backup(v)) > 1e-12 * scale:
+        raise TheoremViolation(
+            f"averager_backup(v) = {fmt(Tv)}, but max_a [R + gamma (1/k) sum_l V(s'_l)] = {fmt(backup(v))}"
+        )
+    lhs, rhs = _sup(Tv - Tu), g * _sup(v - ex["u"])
     if lhs > rhs + 1e-9 * (1 + _sup(Tv) + _sup(Tu)):
         raise TheoremViolation(f"||Tv - Tu|| = {lhs:.6g} > gamma ||v - u|| = {rhs:.6g}")
-    _, res = call(impl, "averager_value_iteration", ex["r_s"].copy(), W, g, 30, ex["v"].copy())
-    res = vector(res, 30, "residuals")
+    v_out, res = call(impl, "averager_value_iteration", r.copy(), W.copy(), g, 30, v.copy())
+    v_out, res = vector(v_out, n, "v_30"), vector(res, 30, "residuals")
+    x, steps = v.copy(), []
+    for _ in range(30):
+        x_next = backup(x)
+        steps.append(_sup(x_next - x))
+        x = x_next
+    if _sup(v_out - x) > 1e-12 * scale or _sup(res - np.array(steps)) > 1e-12 * scale:
+        raise TheoremViolation(
+            f"averager_value_iteration returned v_30 = {fmt(v_out)} and residuals {fmt(res)}, but 30 "
+            f"backups give {fmt(x)} and residuals {fmt(np.array(steps))}"
+        )
     bad = np.flatnonzero(res[1:] > g * res[:-1] + 1e-9 * (1 + res[0]))
     if bad.size:
         t = int(bad[0])
@@ -457,3 +927,244 @@ def check_td_bound(ex: dict[str, Any], impl: Any) -> None:
             f"||Phi theta - V||_D = {err_td:.6g} > ||Pi V - V||_D / sqrt(1 - gamma^2) = {bound:.6g} "
             f"(best fit error {err_best:.6g})"
         )
+
+
+# ---------------------------------------------------------------------------- stationary distribution
+@st.composite
+def _irreducible_chain(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    S = draw(st.integers(1, 8))
+    density = draw(st.sampled_from([0.0, 0.3, 1.0]))
+    order = rng.permutation(S)  # the cycle order[0] -> order[1] -> ... -> order[0]: irreducible
+    cycle = np.zeros((S, S))
+    cycle[order, np.roll(order, -1)] = 1.0
+    W = rng.exponential(size=(S, S)) * (rng.random((S, S)) < density) + cycle * rng.exponential(size=(S, S))
+    return {"P": W / W.sum(axis=1, keepdims=True)}
+
+
+@theorem(
+    id="stationary-distribution",
+    title="The stationary distribution is the left eigenvector of P for eigenvalue 1",
+    statement=r"""
+An irreducible Markov chain with transition matrix $P$ (rows $P(s, \cdot)$ summing to 1) has a
+unique stationary distribution: the $\mu \ge 0$ with $\sum_s \mu(s) = 1$ and $\mu P = \mu$,
+a left (not a right) eigenvector of $P$ for the eigenvalue 1; the right eigenvector is the
+constant vector, so solving $P\mu = \mu$ instead gives the uniform distribution. The
+oracle is `numpy.linalg.eig` of $P^\top$; the chains include periodic and sparse ones.
+""",
+    source="Levin, Peres and Wilmer (2017), Markov chains and mixing times, section 1.5 (the "
+    "stationary distribution of an irreducible chain); Tsitsiklis and Van Roy (1997) (the on-policy "
+    "weighting d)",
+    uses=("stationary_distribution",),
+    strategy=_irreducible_chain(),
+    chapter="linear-fa",
+)
+def check_stationary_distribution(ex: dict[str, Any], impl: Any) -> None:
+    P = ex["P"]
+    S = P.shape[0]
+    evals, evecs = np.linalg.eig(P.T)
+    mu_star = np.real(evecs[:, np.argmin(np.abs(evals - 1))])
+    mu_star = mu_star / mu_star.sum()
+    mu = vector(call(impl, "stationary_distribution", P.copy()), S, "stationary_distribution(P)")
+    # If x sums to 1 then (x - mu*)(I - P + 1 mu*^T) = x(I - P) + (sum x - 1) mu*^T, and the
+    # matrix Z = (I - P + 1 mu*^T)^-1 (Kemeny and Snell's fundamental matrix) exists because the
+    # eigenvalue 1 of an irreducible P is simple, so
+    # ||x - mu*||_1 <= (||x P - x||_1 + |sum x - 1|) ||Z||_inf.
+    # A backward-stable solve for S <= 8 states leaves ||x P - x||_1 below 10 S u ~ 2e-14;
+    # the tolerances allow 1e-12, and the eigenvector's own residual.
+    Z = np.linalg.inv(np.eye(S) - P + np.outer(np.ones(S), mu_star))
+    residual = float(np.abs(mu @ P - mu).sum())
+    if residual > 1e-12 or abs(mu.sum() - 1) > 1e-12 or np.any(mu < -1e-12):
+        raise TheoremViolation(
+            f"mu = {fmt(mu)} is not a stationary distribution of P = {fmt(P)}: ||mu P - mu||_1 = "
+            f"{residual:.3g}, sum mu = {float(mu.sum())!r} (mu P = {fmt(mu @ P)})"
+        )
+    own = float(np.abs(mu_star @ P - mu_star).sum())
+    bound = (2e-12 + own) * float(np.abs(Z).sum(axis=1).max()) + 1e-15
+    if float(np.abs(mu - mu_star).sum()) > bound:
+        raise TheoremViolation(
+            f"mu = {fmt(mu)}, but the left eigenvector of P for eigenvalue 1 is {fmt(mu_star)}"
+        )
+
+
+# ---------------------------------------------------------------------------- tile coding
+@st.composite
+def _tile_queries(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    d = draw(st.integers(1, 2))
+    low = rng.uniform(-3, 3, size=d)
+    high = low + rng.uniform(0.5, 4, size=d)
+    n = draw(st.integers(1, 25))
+    pad = 0.2 * (high - low)
+    states = rng.uniform(low - pad, high + pad, size=(n, d))  # some outside the box
+    corners = np.array([low, high, (low + high) / 2])[: draw(st.integers(0, 3))]
+    return {
+        "low": low,
+        "high": high,
+        "tiles": draw(st.integers(1, 5)),
+        "n_tilings": draw(st.integers(1, 6)),
+        "states": np.vstack([states, corners]),
+    }
+
+
+@theorem(
+    id="tile-coding-tiles",
+    title="Tile coding activates the one tile of each tiling that contains the state",
+    statement=r"""
+Tile coding with $m$ tilings of $k$ tiles of width $w_l = (\mathrm{high}_l - \mathrm{low}_l)/k$
+per dimension: tiling $i = 0..m-1$ is offset in dimension $l = 1..d$ by
+$o_{il} = (i (2l - 1) / m) \bmod 1$ tile widths (the asymmetric displacements
+$1, 3, 5, \dots$), its tiles in dimension $l$ are the intervals
+$[\mathrm{low}_l + (j - o_{il}) w_l,\ \mathrm{low}_l + (j + 1 - o_{il}) w_l)$, $j = 0..k$ (one more
+than $k$, so that the offset tilings still cover the box), and the feature of tile
+$(j_1, \dots, j_d)$ of tiling $i$ has index $i (k+1)^d + \sum_l j_l (k+1)^{d-l}$. A state
+(clipped onto the box) activates exactly the $m$ features of the tiles that contain it, one
+per tiling. The oracle tests interval membership for every tile; a state within $10^{-9}$ of
+a tile edge may take the tile on either side.
+""",
+    source="Sutton & Barto (2018), section 9.5.4 (tile coding, asymmetric offsets after Miller and "
+    "Glanz 1996); Albus (1981) (CMAC)",
+    uses=("tile_coding",),
+    strategy=_tile_queries(),
+    chapter="linear-fa",
+)
+def check_tile_coding(ex: dict[str, Any], impl: Any) -> None:
+    low, high, k, m, s = ex["low"], ex["high"], ex["tiles"], ex["n_tilings"], ex["states"]
+    n, d = s.shape
+    size = (k + 1) ** d
+    phi = matrix(
+        call(impl, "tile_coding", s.copy(), low.copy(), high.copy(), k, m), (n, m * size), "tile_coding"
+    )
+    if np.any((phi != 0) & (phi != 1)):
+        raise TheoremViolation(f"tile coding features must be 0 or 1, got {fmt(phi)}")
+    w = (high - low) / k
+    x = np.clip(s, low, high)
+    j = np.arange(k + 1)
+    place = (k + 1) ** (d - 1 - np.arange(d))  # C order: the last dimension varies fastest
+    near = 1e-9 * (1.0 + _sup(low) + _sup(high))
+    for i in range(m):
+        offset = (i * (2 * np.arange(d) + 1) / m) % 1.0
+        left = (
+            low[None, :, None] + (j[None, None, :] - offset[None, :, None]) * w[None, :, None]
+        )  # (1, d, k+1)
+        inside = (left - near <= x[:, :, None]) & (
+            x[:, :, None] < left + w[None, :, None] + near
+        )  # (n, d, k+1)
+        block = phi[:, i * size : (i + 1) * size]
+        for q in range(n):
+            active = np.flatnonzero(block[q])
+            tile = np.unravel_index(active, (k + 1,) * d)
+            if active.size != 1 or not all(inside[q, l, tile[l][0]] for l in range(d)):
+                want = [np.flatnonzero(inside[q, l]).tolist() for l in range(d)]
+                raise TheoremViolation(
+                    f"tiling {i} (offset {fmt(offset)} tiles) activates features {fmt(active)} for the state "
+                    f"{fmt(s[q])}, but the tiles containing it have indices {want} per dimension, feature "
+                    f"{int(sum(want[l][0] * place[l] for l in range(d)))} (box {fmt(low)}..{fmt(high)}, "
+                    f"{k} tiles, {m} tilings)"
+                )
+
+
+# ---------------------------------------------------------------------------- linear TD
+@st.composite
+def _td_problem(draw: Any) -> dict[str, Any]:
+    ex = draw(_markov_chain_features())
+    rng = np.random.default_rng(draw(seeds))
+    S = ex["P"].shape[0]
+    T = draw(st.integers(1, 40))
+    states = [int(rng.integers(S))]
+    for _ in range(T):
+        states.append(int(rng.choice(S, p=ex["P"][states[-1]])))
+    scale = 1.0 / (1.0 + float(np.max(np.sum(ex["Phi"] ** 2, axis=1))))  # alpha ||phi||^2 < 1
+    alpha = rng.uniform(0.01, 0.9, size=T) * scale
+    ex.update(
+        {
+            "theta": rng.normal(size=ex["Phi"].shape[1]),
+            "trajectory": np.array(states),
+            "alpha": alpha if draw(st.booleans()) else float(alpha[0]),
+            "ends": rng.random(T) < draw(st.sampled_from([0.0, 0.2])),  # transitions into a terminal state
+        }
+    )
+    return ex
+
+
+@theorem(
+    id="linear-td-fixed-point",
+    title="Linear TD(0)'s expected update is b - A theta, so its fixed point is LSTD's",
+    statement=r"""
+Semi-gradient TD(0) with $v(s) = \theta^\top\phi(s)$ updates
+$\theta_{t+1} = \theta_t + \alpha_t \big(r_{t+1} + \gamma_t \theta_t^\top \phi(s_{t+1}) -
+\theta_t^\top\phi(s_t)\big)\phi(s_t)$ ($\gamma_t = \gamma$, or 0 into a terminal state). On an
+irreducible chain with stationary distribution $d$, $D = \operatorname{diag}(d)$, the update
+averaged over the transitions $(s, s')$ with weights $d(s) P(s, s')$ is
+$\alpha (b - A\theta)$ with $A = \Phi^\top D (\Phi - \gamma P \Phi)$, $b = \Phi^\top D r$, so
+for $\Phi$ of full column rank its unique fixed point is $\theta_{TD} = A^{-1} b$, the
+solution of LSTD (the oracle is `numpy.linalg.solve`). The check tests the one-step update,
+the expected (batch) update at a random $\theta$ and at $\theta_{TD}$, and the run along a
+trajectory against these equations written in the check.
+""",
+    source="Tsitsiklis and Van Roy (1997), An analysis of temporal-difference learning with function "
+    "approximation, Lemma 7 and Theorem 1; Sutton & Barto (2018), sections 9.3 and 9.4, equations "
+    "(9.7), (9.10)-(9.12)",
+    uses=("td0_update", "batch_td0_update", "semi_gradient_td0"),
+    strategy=_td_problem(),
+    chapter="linear-fa",
+)
+def check_linear_td(ex: dict[str, Any], impl: Any) -> None:
+    P, r, Phi, g, theta = ex["P"], ex["r"], ex["Phi"], ex["gamma"], ex["theta"]
+    d, _, s, s1, w = _chain(ex)
+    p = Phi.shape[1]
+    A = Phi.T @ (d[:, None] * (Phi - g * P @ Phi))
+    b = Phi.T @ (d * r)
+    theta_td = np.linalg.solve(A, b)
+    alpha = 0.5 / (1.0 + float(np.max(np.sum(Phi**2, axis=1))))
+    # Rounding: one update errs by at most 6 u alpha |delta| |phi| (p <= 6 terms per dot
+    # product), |delta| <= |r| + 2 |Phi| |theta|_1; a weighted average of S^2 <= 36 of them
+    # by as much again plus 36 u of the sum. 1e-12 (1 + |r| + 2 |Phi| |theta|_1)(1 + |Phi|)
+    # is more than 100 times that.
+    for th in (theta, theta_td):
+        tol = 1e-12 * (1.0 + _sup(r) + 2 * _sup(Phi) * float(np.abs(th).sum())) * (1.0 + _sup(Phi))
+        expected = th + alpha * (b - A @ th)
+        mean_step = np.zeros(p)
+        for q in range(s.size):
+            nxt = call(
+                impl, "td0_update", th.copy(), Phi[s[q]].copy(), float(r[s[q]]), g, Phi[s1[q]].copy(), alpha
+            )
+            mean_step += w[q] * (vector(nxt, p, "td0_update(...)") - th)
+        if _sup(th + mean_step - expected) > tol:
+            raise TheoremViolation(
+                f"td0_update averaged over the stationary transitions moves theta = {fmt(th)} to "
+                f"{fmt(th + mean_step)}, but theta + alpha (b - A theta) = {fmt(expected)} (gamma = {g})"
+            )
+        batch = vector(
+            call(impl, "batch_td0_update", th.copy(), Phi[s], r[s], g, Phi[s1], alpha, w.copy()),
+            p,
+            "batch_td0_update(...)",
+        )
+        if _sup(batch - expected) > tol:
+            raise TheoremViolation(
+                f"batch_td0_update(theta = {fmt(th)}) = {fmt(batch)}, but theta + alpha (b - A theta) = "
+                f"{fmt(expected)}; at theta_TD = A^-1 b = {fmt(theta_td)} the step must vanish (gamma = {g})"
+            )
+    traj, ends = ex["trajectory"], ex["ends"]
+    T = traj.size - 1
+    discount = np.where(ends, 0.0, g)
+    steps = np.broadcast_to(np.asarray(ex["alpha"], dtype=float), (T,))
+    out = call(impl, "semi_gradient_td0", Phi[traj], r[traj[:-1]], discount, ex["alpha"], theta.copy())
+    thetas = matrix(out, (T + 1, p), "semi_gradient_td0(...)")
+    # Row t must be one TD(0) update of row t - 1 (and row 0 theta_0): each row is checked
+    # against the update of the implementation's own previous row, so the tolerance is the
+    # rounding of one update, as above.
+    for t in range(T + 1):
+        prev = theta if t == 0 else thetas[t - 1]
+        if t == 0:
+            th = theta
+        else:
+            x, x1 = Phi[traj[t - 1]], Phi[traj[t]]
+            th = prev + steps[t - 1] * (r[traj[t - 1]] + discount[t - 1] * (prev @ x1) - prev @ x) * x
+        tol = 1e-12 * (1.0 + _sup(r) + 2 * _sup(Phi) * float(np.abs(prev).sum())) * (1.0 + _sup(Phi))
+        if _sup(thetas[t] - th) > tol:
+            raise TheoremViolation(
+                f"semi_gradient_td0's theta after {t} steps is {fmt(thetas[t])}, but one TD(0) update of "
+                f"the previous {fmt(prev)} gives {fmt(th)} (states {fmt(traj[: t + 1])}, discounts "
+                f"{fmt(discount[:t])}, alpha {fmt(steps[:t])})"
+            )
