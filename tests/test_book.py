@@ -8,6 +8,7 @@ talks over, so any download at build or execution time fails the test.
 
 from __future__ import annotations
 
+import html
 import os
 import re
 import shutil
@@ -80,8 +81,110 @@ def test_chapters_have_figures_and_typeset_math(built: Path) -> None:
     for chapter in _chapters()[2:]:  # every chapter after the introduction and the notation
         html = (built / f"{chapter}.html").read_text()
         assert re.search(r"<img[^>]+src=\"_images/", html), f"{chapter} has no figure"
-        assert "prf:theorem" in html or "theorem" in html
         assert "\\(" in html or "\\[" in html or "math notranslate" in html
+
+
+# ---------------------------------------------------------------- the theorem boxes
+# sphinx-proof renders ``{prf:theorem}`` (which ``{theorem-box} ID`` of book/_ext/rlref_book.py
+# expands to) as <div class="proof theorem admonition" id="ID">, a title paragraph
+# "Theorem n (title)", and <section class="theorem-content"> holding the statement, its source
+# and the command that checks it; MyST renders each $...$ as a MathJax span \(...\).
+_BOX = re.compile(r'<div class="proof theorem admonition" id="([^"]+)">(.*?)</section>', re.S)
+_MATH_SPAN = re.compile(r'<span class="math notranslate nohighlight">\\\((.*?)\\\)</span>', re.S)
+_DOLLAR_MATH = re.compile(r"\$(.+?)\$", re.S)
+# Sphinx's smartquotes turn quotes and dashes into typographic ones.
+_SMART = str.maketrans({"\u2018": "'", "\u2019": "'", "\u201c": '"', "\u201d": '"'})
+
+
+def _words(text: str) -> str:
+    text = text.translate(_SMART).replace("\u2014", "---").replace("\u2013", "--").replace("\u2026", "...")
+    return " ".join(text.split())
+
+
+def theorem_boxes(page_html: str) -> dict[str, str]:
+    """The theorem boxes of a built page: id -> the box's HTML (title and statement)."""
+    return {m.group(1): m.group(2) for m in _BOX.finditer(page_html)}
+
+
+def rendered_statement(box: str) -> tuple[list[str], str]:
+    """(the LaTeX of each math span, in order; the text with each one as [math])."""
+    maths = [_words(html.unescape(m)) for m in _MATH_SPAN.findall(box)]
+    text = html.unescape(re.sub(r"<[^>]+>", "", _MATH_SPAN.sub(" [math] ", box)))
+    return maths, _words(text)
+
+
+def expected_statement(thm: theory.Theorem) -> tuple[list[str], str]:
+    """The same pair for the registry's statement (MyST: $...$ math, `code`)."""
+    maths = [_words(m) for m in _DOLLAR_MATH.findall(thm.statement)]
+    return maths, _words(_DOLLAR_MATH.sub(" [math] ", thm.statement).replace("`", ""))
+
+
+def box_problems(thm: theory.Theorem, boxes: dict[str, str]) -> list[str]:
+    """What is wrong with the box of ``thm`` among a page's ``boxes`` (nothing: [])."""
+    if thm.id not in boxes:
+        return [f"no theorem box with id {thm.id!r} (boxes on the page: {sorted(boxes)})"]
+    maths, text = rendered_statement(boxes[thm.id])
+    want_maths, want_text = expected_statement(thm)
+    problems = []
+    if f"({_words(thm.title)})" not in text:
+        problems.append(f"the title {thm.title!r} is not rendered")
+    if maths[: len(want_maths)] != want_maths:
+        i = next(i for i, w in enumerate(want_maths) if i >= len(maths) or maths[i] != w)
+        got = maths[i] if i < len(maths) else "nothing"
+        problems.append(f"formula {i} of the statement, {want_maths[i]!r}, is rendered as {got!r}")
+    if want_text not in text:
+        problems.append(f"the statement's text {want_text!r} is not in the box's {text!r}")
+    if f"rlref check --only {thm.id}" not in text:
+        problems.append("the box does not say how to check it")
+    return problems
+
+
+def _page(chapter: str) -> str:
+    return f"{chapter.replace('-', '_')}.html"
+
+
+@pytest.mark.book
+def test_each_chapter_shows_the_boxes_of_its_theorems(built: Path) -> None:
+    """Each registered theorem is boxed on the page of its chapter, with the registry's title,
+    statement (every formula, as MathJax typesets it) and check command, and its live check
+    passes there; a page shows the boxes of its own theorems and no others."""
+    by_page: dict[str, list[theory.Theorem]] = {}
+    for thm in theory.all_theorems():
+        assert thm.chapter, f"{thm.id} names no chapter"
+        by_page.setdefault(_page(thm.chapter), []).append(thm)
+    problems = []
+    for page in sorted(p.name for p in built.glob("*.html")):
+        page_html = (built / page).read_text()
+        boxes = theorem_boxes(page_html)
+        theorems = by_page.pop(page, [])
+        extra = set(boxes) - {thm.id for thm in theorems}
+        if extra:
+            problems.append(f"{page}: boxes of theorems of other chapters: {sorted(extra)}")
+        for thm in theorems:
+            problems += [f"{page}, {thm.id}: {p}" for p in box_problems(thm, boxes)]
+            if f"{thm.id}: passed on" not in page_html:
+                problems.append(f"{page}, {thm.id}: no live check output on the page")
+    problems += [f"{page}: no such page, for {[t.id for t in thms]}" for page, thms in by_page.items()]
+    assert not problems, "\n".join(problems)
+
+
+def test_box_matching_is_exact() -> None:
+    """The matching above fails when the rendered box differs from the registry."""
+    thm = theory.get("value-iteration-epsilon-optimal")
+    maths, _ = expected_statement(thm)
+    prose = _DOLLAR_MATH.sub("\x00", thm.statement).replace("`", "").split("\x00")
+    spans = [f'<span class="math notranslate nohighlight">\\({html.escape(m)}\\)</span>' for m in maths]
+    body = "".join(p + s for p, s in zip(prose, [*spans, ""], strict=True))
+    good = (
+        f'<div class="proof theorem admonition" id="{thm.id}"><p class="admonition-title">Theorem 1 '
+        f"({thm.title})</p><section><p>{body}</p><p>rlref check --only {thm.id}</p></section>"
+    )
+    assert box_problems(thm, theorem_boxes(good)) == []
+    half = html.escape(r"\|V - V^*\|_\infty < \varepsilon / 2")
+    looser = good.replace(half, r"\|V - V^*\|_\infty \le \varepsilon")
+    assert looser != good and box_problems(thm, theorem_boxes(looser))
+    assert box_problems(thm, theorem_boxes(good.replace("whose greedy", "whose")))
+    assert box_problems(thm, theorem_boxes(good.replace(f'id="{thm.id}"', 'id="other"')))
 
 
 def test_no_page_is_a_placeholder() -> None:

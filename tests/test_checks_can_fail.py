@@ -51,6 +51,21 @@ def q_without_discount(mdp: TabularMDP, V: np.ndarray) -> np.ndarray:
     return mdp.R + np.asarray(mdp.P_matrix @ V).reshape(mdp.n_states, mdp.n_actions)
 
 
+def backup_discounting_twice(mdp: TabularMDP, V: np.ndarray) -> np.ndarray:
+    """BUG: gamma applied twice, max_a [R + gamma P (gamma V)]: still a gamma-contraction
+    (gamma^2 <= gamma) and monotone, but its fixed point is V* of the discount gamma^2."""
+    PgV = np.asarray(mdp.P_matrix @ (mdp.gamma * V)).reshape(mdp.n_states, mdp.n_actions)
+    return (mdp.R + mdp.gamma * PgV).max(axis=1)
+
+
+def expectation_backup_discounting_twice(mdp: TabularMDP, V: np.ndarray, policy: Any) -> np.ndarray:
+    """BUG: gamma applied twice, as when a helper that already discounts (``lookahead`` scales
+    V by gamma) is multiplied by gamma again: a monotone gamma^2-contraction, not T^pi."""
+    pi = ref.policy_matrix(mdp, policy)
+    PgV = np.asarray(mdp.P_matrix @ (mdp.gamma * V)).reshape(mdp.n_states, mdp.n_actions)
+    return np.einsum("sa,sa->s", pi, mdp.R + mdp.gamma * PgV)
+
+
 # ---------------------------------------------------------------- value iteration
 def vi_discounting_the_reward(mdp: TabularMDP, tol: float = 1e-8, V0: Any = None) -> PlanningResult:
     """BUG: V <- gamma * max_a [R + P V], the discount applied to the reward too."""
@@ -71,6 +86,21 @@ def vi_naive_stopping_rule(mdp: TabularMDP, tol: float = 1e-8, V0: Any = None) -
     for k in range(1, 1_000_000):  # noqa: B007  (k is returned)
         V_new = ref.bellman_optimality_backup(mdp, V)
         done = np.max(np.abs(V_new - V)) < tol
+        V = V_new
+        if done:
+            break
+    Q = ref.q_from_v(mdp, V)
+    return PlanningResult(V, Q.argmax(axis=1), Q, k)
+
+
+def vi_threshold_twice_too_loose(mdp: TabularMDP, tol: float = 1e-8, V0: Any = None) -> PlanningResult:
+    """BUG: stops once ||V_{k+1} - V_k|| < tol (1 - gamma) / gamma, twice Puterman's threshold:
+    that guarantees ||V - V*|| < tol, not the documented tol / 2."""
+    V = np.zeros(mdp.n_states) if V0 is None else np.array(V0, dtype=float)
+    threshold = np.inf if mdp.gamma == 0 else tol * (1 - mdp.gamma) / mdp.gamma
+    for k in range(1, 1_000_000):  # noqa: B007  (k is returned)
+        V_new = ref.bellman_optimality_backup(mdp, V)
+        done = np.max(np.abs(V_new - V)) < threshold
         V = V_new
         if done:
             break
@@ -116,6 +146,33 @@ def evaluation_normalized_twice(mdp: TabularMDP, policy: Any) -> np.ndarray:
     return ref.policy_evaluation(mdp, policy) / (1.0 - mdp.gamma)
 
 
+def evaluation_absorbing_as_terminal(mdp: TabularMDP, policy: Any) -> np.ndarray:
+    """BUG: every absorbing state is treated as terminal (V = 0), whatever its reward. With
+    the old strategies, whose absorbing states all had zero reward, this was always right."""
+    P_pi, R_pi = ref.markov_chain(mdp, policy)
+    P_pi = P_pi.toarray() if hasattr(P_pi, "toarray") else np.asarray(P_pi)
+    P = mdp.dense_P()
+    S = mdp.n_states
+    absorbing = np.all(P[np.arange(S), :, np.arange(S)] == 1.0, axis=1)
+    keep = ~absorbing
+    V = np.zeros(S)
+    M = np.eye(S) - mdp.gamma * P_pi
+    V[keep] = np.linalg.solve(M[np.ix_(keep, keep)], R_pi[keep])
+    return V
+
+
+def evaluation_absorbing_shortcut(mdp: TabularMDP, policy: Any) -> np.ndarray:
+    """BUG: a shortcut for absorbing states, V(s) = max_a R(s, a) / (1 - gamma): the optimal
+    value there, not the policy's. Right for a one-state, one-action MDP."""
+    V = np.array(ref.policy_evaluation(mdp, policy))
+    P = mdp.dense_P()
+    S = mdp.n_states
+    absorbing = np.all(P[np.arange(S), :, np.arange(S)] == 1.0, axis=1)
+    if mdp.gamma < 1.0:
+        V[absorbing] = mdp.R[absorbing].max(axis=1) / (1.0 - mdp.gamma)
+    return V
+
+
 def evaluation_with_sign_error(mdp: TabularMDP, policy: Any) -> np.ndarray:
     P_pi, R_pi = ref.markov_chain(mdp, policy)
     P_pi = P_pi.toarray() if hasattr(P_pi, "toarray") else P_pi
@@ -149,6 +206,59 @@ def gauss_seidel_naive_stopping(mdp: TabularMDP, tol: float = 1e-8, V0: Any = No
     return PlanningResult(V, Q.argmax(axis=1), Q, k)
 
 
+def gauss_seidel_threshold_twice_too_loose(
+    mdp: TabularMDP, tol: float = 1e-8, V0: Any = None
+) -> PlanningResult:
+    """BUG: in-place sweeps certified by ||T V - V|| < tol (1 - gamma) / gamma, twice the threshold."""
+    S, A = mdp.n_states, mdp.n_actions
+    P = mdp.dense_P()
+    threshold = np.inf if mdp.gamma == 0 else tol * (1 - mdp.gamma) / mdp.gamma
+    V = np.zeros(S)
+    for k in range(1, 1_000_000):  # noqa: B007  (k is returned)
+        for s in range(S):
+            V[s] = max(mdp.R[s, a] + mdp.gamma * P[s, a] @ V for a in range(A))
+        TV = ref.bellman_optimality_backup(mdp, V)
+        if np.max(np.abs(TV - V)) < threshold:
+            break
+    Q = ref.q_from_v(mdp, TV)
+    return PlanningResult(TV, Q.argmax(axis=1), Q, k)
+
+
+def mpi_threshold_twice_too_loose(
+    mdp: TabularMDP, m: int = 10, tol: float = 1e-8, V0: Any = None
+) -> PlanningResult:
+    """BUG: modified policy iteration stopped once ||T V - V|| < tol (1 - gamma) / gamma."""
+    threshold = np.inf if mdp.gamma == 0 else tol * (1 - mdp.gamma) / mdp.gamma
+    V = np.zeros(mdp.n_states)
+    for k in range(1, 1_000_000):  # noqa: B007  (k is returned)
+        Q = ref.q_from_v(mdp, V)
+        TV = Q.max(axis=1)
+        if np.max(np.abs(TV - V)) < threshold:
+            break
+        P_pi, R_pi = ref.markov_chain(mdp, Q.argmax(axis=1))
+        V = TV
+        for _ in range(m):
+            V = R_pi + mdp.gamma * (P_pi @ V)
+    Q = ref.q_from_v(mdp, TV)
+    return PlanningResult(TV, Q.argmax(axis=1), Q, k)
+
+
+def lp_pinning_absorbing_states(mdp: TabularMDP) -> PlanningResult:
+    """BUG: the linear program pins every absorbing state to V = 0 (as if terminal), also
+    under gamma < 1 and where the state earns a nonzero reward forever."""
+    from scipy.optimize import linprog
+
+    S, A = mdp.n_states, mdp.n_actions
+    P = mdp.dense_P()
+    A_ub = mdp.gamma * P.reshape(S * A, S) - np.repeat(np.eye(S), A, axis=0)
+    absorbing = np.all(P[np.arange(S), :, np.arange(S)] == 1.0, axis=1)
+    bounds = [(0.0, 0.0) if absorbing[s] else (None, None) for s in range(S)]
+    res = linprog(np.ones(S), A_ub=A_ub, b_ub=-mdp.R.ravel(), bounds=bounds, method="highs")
+    V = np.asarray(res.x, dtype=float)
+    Q = ref.q_from_v(mdp, V)
+    return PlanningResult(V, Q.argmax(axis=1), Q, int(res.nit))
+
+
 def mpi_undiscounted_evaluation(
     mdp: TabularMDP, m: int = 10, tol: float = 1e-8, V0: Any = None
 ) -> PlanningResult:
@@ -180,9 +290,19 @@ MUTANTS = [
         {"bellman_optimality_backup": backup_summing_actions},
     ),
     (
+        "bellman-contraction",
+        "gamma applied twice",
+        {"bellman_optimality_backup": backup_discounting_twice},
+    ),
+    (
         "bellman-expectation-contraction",
         "missing discount",
         {"bellman_expectation_backup": expectation_backup_without_discount},
+    ),
+    (
+        "bellman-expectation-contraction",
+        "gamma applied twice",
+        {"bellman_expectation_backup": expectation_backup_discounting_twice},
     ),
     ("bellman-monotonicity", "sign error", {"bellman_optimality_backup": backup_with_sign_error}),
     (
@@ -201,12 +321,42 @@ MUTANTS = [
         "naive stopping rule",
         {"value_iteration": vi_naive_stopping_rule},
     ),
+    (
+        "value-iteration-epsilon-optimal",
+        "threshold twice too loose",
+        {"value_iteration": vi_threshold_twice_too_loose},
+    ),
     ("policy-improvement", "argmin", {"greedy_policy": greedy_argmin}),
     ("policy-improvement", "transposed P", {"policy_evaluation": evaluation_transposed}),
     ("policy-iteration-optimal", "stops after one step", {"policy_iteration": pi_one_improvement}),
     ("planners-agree", "myopic policy", {"value_iteration": vi_myopic_policy}),
+    (
+        "planners-agree",
+        "LP pins absorbing states",
+        {"linear_programming": lp_pinning_absorbing_states},
+    ),
     ("value-q-consistency", "mode of pi", {"policy_evaluation": evaluation_of_the_mode}),
     ("value-q-consistency", "Q without discount", {"q_from_v": q_without_discount}),
+    (
+        "value-q-consistency",
+        "absorbing states as terminal",
+        {"policy_evaluation": evaluation_absorbing_as_terminal},
+    ),
+    (
+        "policy-improvement",
+        "absorbing states as terminal",
+        {"policy_evaluation": evaluation_absorbing_as_terminal},
+    ),
+    (
+        "geometric-series-bound",
+        "absorbing states as terminal",
+        {"policy_evaluation": evaluation_absorbing_as_terminal},
+    ),
+    (
+        "geometric-series-bound",
+        "absorbing shortcut uses max_a R",
+        {"policy_evaluation": evaluation_absorbing_shortcut},
+    ),
     ("value-bound", "normalized twice", {"policy_evaluation": evaluation_normalized_twice}),
     (
         "iterative-evaluation-accuracy",
@@ -221,9 +371,19 @@ MUTANTS = [
         {"gauss_seidel_value_iteration": gauss_seidel_naive_stopping},
     ),
     (
+        "gauss-seidel-epsilon-optimal",
+        "threshold twice too loose",
+        {"gauss_seidel_value_iteration": gauss_seidel_threshold_twice_too_loose},
+    ),
+    (
         "modified-policy-iteration-epsilon-optimal",
         "undiscounted evaluation",
         {"modified_policy_iteration": mpi_undiscounted_evaluation},
+    ),
+    (
+        "modified-policy-iteration-epsilon-optimal",
+        "threshold twice too loose",
+        {"modified_policy_iteration": mpi_threshold_twice_too_loose},
     ),
 ]
 
@@ -261,3 +421,52 @@ def test_same_seed_same_report() -> None:
         b.counterexample,
         b.error,
     )
+
+
+# ---------------------------------------------------------------- a bug in shared reference code
+# The checks take their expected answers from theory.oracles, never from reference/: a bug in
+# code that the reference's functions share would otherwise make the function under test and
+# its oracle wrong together, and the check would pass. Each test plants such a bug in the
+# reference itself and runs the theorem on the reference.
+_MARKOV_CHAIN = ref.planning.markov_chain
+_LOOKAHEAD = ref.bellman.lookahead
+
+
+def markov_chain_uniform_rewards(mdp: TabularMDP, policy: Any) -> tuple[Any, np.ndarray]:
+    """BUG: R_pi(s) = mean_a R(s, a), the rewards of the uniform policy, in the helper that
+    policy_evaluation, iterative_policy_evaluation and modified policy iteration share."""
+    P_pi, _ = _MARKOV_CHAIN(mdp, policy)
+    return P_pi, mdp.R.mean(axis=1)
+
+
+def lookahead_discounting_twice(mdp: TabularMDP, V: np.ndarray) -> np.ndarray:
+    """BUG: R + gamma P (gamma V) in the helper that every backup and planner shares."""
+    return _LOOKAHEAD(mdp, mdp.gamma * V)
+
+
+def _fails_on_the_reference(theorem_id: str) -> bool:
+    return not theory.run_theorem(theorem_id, max_examples=200, seed_value=0, shrink=False).passed
+
+
+def test_a_bug_shared_by_both_evaluations_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(ref.planning, "markov_chain", markov_chain_uniform_rewards)
+    # Iterative and exact evaluation now agree with each other, wrongly: the old check, which
+    # compared iterative_policy_evaluation with reference.policy_evaluation, passed.
+    mdp, pi = TabularMDP(np.ones((1, 2, 1)), [[1.0, 0.0]], 0.5), np.array([0])
+    np.testing.assert_allclose(ref.iterative_policy_evaluation(mdp, pi, tol=1e-12), [1.0], atol=1e-9)
+    np.testing.assert_allclose(ref.policy_evaluation(mdp, pi), [1.0])  # V^pi = 1 / (1 - 0.5) = 2
+    for theorem_id in ("iterative-evaluation-accuracy", "policy-improvement", "value-q-consistency"):
+        assert _fails_on_the_reference(theorem_id), theorem_id
+
+
+def test_a_bug_shared_by_the_backups_and_the_planners_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(ref.bellman, "lookahead", lookahead_discounting_twice)
+    monkeypatch.setattr(ref.planning, "lookahead", lookahead_discounting_twice)
+    for theorem_id in (
+        "bellman-contraction",
+        "bellman-expectation-contraction",
+        "value-iteration-epsilon-optimal",
+        "bellman-fixed-point",
+        "planners-agree",
+    ):
+        assert _fails_on_the_reference(theorem_id), theorem_id

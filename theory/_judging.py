@@ -6,9 +6,9 @@ from typing import Any
 
 import numpy as np
 
-import reference as ref
 from reference import TabularMDP
 
+from . import oracles
 from .registry import TheoremViolation
 
 __all__ = ["vector", "matrix", "int_policy", "value_scale", "tolerance", "call", "fmt"]
@@ -63,11 +63,14 @@ def int_policy(out: Any, mdp: TabularMDP, what: str) -> np.ndarray:
 
 
 def value_scale(mdp: TabularMDP) -> float:
-    """A bound on |V| for every policy: R_max / (1 - gamma), or |V*| + R_max under gamma = 1."""
+    """The scale of the values: R_max / (1 - gamma), a bound on |V^pi| for every policy;
+    under gamma = 1, |V*| + R_max, with V* from the brute-force oracle of
+    :func:`theory.oracles.optimal` (not from the reference's planners, which the checks
+    that use this tolerance may be judging)."""
     r_max = float(np.max(np.abs(mdp.R), initial=0.0))
     if mdp.gamma < 1.0:
         return r_max / (1.0 - mdp.gamma)
-    V = ref.policy_iteration(mdp).V
+    V, _ = oracles.optimal(mdp)
     return float(np.max(np.abs(V), initial=0.0)) + r_max
 
 

@@ -2,6 +2,23 @@
 
 Every check below raises TheoremViolation when its statement is false for ``impl``;
 ``tests/test_checks_can_fail.py`` shows each one catching a plausible bug.
+
+The expected answers never come from ``reference``: a check judges the functions it names
+through ``impl`` and compares them with the independent oracles of :mod:`theory.oracles`
+(V^pi by a dense ``numpy.linalg.solve`` of (I - gamma P_pi) V = R_pi, Q^pi from its own
+linear system, V* and Q* by brute force over every deterministic policy), with closed forms
+(sympy), or with the theorem's own inequality. So a bug in shared reference code (a backup,
+the policy evaluation that policy iteration calls, the linear program) cannot make the
+oracle wrong along with the function under test.
+
+Tie rules: the greedy-policy checks here accept any action within tolerance of the best,
+because the grader judges students' functions by them and a student may break ties in any
+way. The tie rules the reference documents (``greedy_policy``: the lowest action;
+``policy_iteration``: an action changes only when another is strictly better) are checked
+on the reference itself by ``tests/test_planning_contracts.py``, as are the undiscounted
+MDPs with improper policies, on which ``policy_evaluation`` must raise a clear
+``ValueError`` (a registry check cannot ask a graded function to raise: the grader reports
+any exception of a student's function as a failure).
 """
 
 from __future__ import annotations
@@ -14,6 +31,7 @@ from hypothesis import strategies as st
 
 import reference as ref
 
+from . import oracles as orc
 from . import strategies as sts
 from . import symbolic
 from ._judging import (
@@ -34,7 +52,12 @@ NOTES = "CS229 lecture notes, Part XIII (Reinforcement learning and control)"
 # ---------------------------------------------------------------------------- strategies
 @st.composite
 def _mdp_and_two_values(draw: Any, with_policy: bool = False, ordered: bool = False) -> dict[str, Any]:
-    mdp = draw(sts.mdps(gamma=st.floats(0.0, 1.0)))
+    mdp = draw(
+        st.one_of(
+            sts.mdps(gamma=st.floats(0.0, 1.0)),
+            sts.mdps(absorbing=True, absorbing_rewards=True, ties=True),
+        )
+    )
     V = draw(sts.value_functions(mdp.n_states))
     if ordered:
         U = V + np.abs(draw(sts.value_functions(mdp.n_states)))
@@ -47,8 +70,16 @@ def _mdp_and_two_values(draw: Any, with_policy: bool = False, ordered: bool = Fa
 
 
 @st.composite
-def _mdp_and_policy(draw: Any, gamma_max: float = 0.99) -> dict[str, Any]:
-    mdp = draw(sts.mdps(gamma=sts.gammas(gamma_max)))
+def _mdp_and_policy(draw: Any, gamma_max: float = 0.99, episodic: bool = False) -> dict[str, Any]:
+    """An MDP (some with absorbing states that keep a nonzero reward; undiscounted episodic
+    ones if ``episodic``) and a policy."""
+    choices = [
+        sts.mdps(gamma=sts.gammas(gamma_max)),
+        sts.mdps(gamma=sts.gammas(gamma_max), absorbing=True, absorbing_rewards=True),
+    ]
+    if episodic:
+        choices.append(sts.episodic_mdps())
+    mdp = draw(st.one_of(*choices))
     return {"mdp": mdp, "policy": draw(sts.policies(mdp))}
 
 
@@ -64,16 +95,21 @@ def _mdp_and_starts(draw: Any) -> dict[str, Any]:
 
 @st.composite
 def _mdp_and_epsilon(draw: Any) -> dict[str, Any]:
-    mdp = draw(sts.mdps(gamma=st.floats(0.0, 0.995)))
+    gamma = st.floats(0.0, 0.995)
+    mdp = draw(
+        st.one_of(sts.mdps(gamma=gamma), sts.mdps(gamma=gamma, absorbing=True, absorbing_rewards=True))
+    )
     # epsilon relative to the scale of the values, so that a stopping rule that is off by
-    # the factor (1 - gamma) / (2 gamma) is caught.
+    # the factor (1 - gamma) / (2 gamma), or by 2, is caught.
     rel = draw(st.floats(1e-4, 0.3))
     return {"mdp": mdp, "epsilon": rel * (1.0 + value_scale(mdp))}
 
 
 def _any_planning_mdp() -> st.SearchStrategy[dict[str, Any]]:
+    """Discounted MDPs with ties and absorbing states (terminal, or earning forever), nearly
+    undiscounted ones, and undiscounted episodic ones."""
     return st.one_of(
-        sts.mdps(ties=True, absorbing=True).map(lambda m: {"mdp": m}),
+        sts.mdps(ties=True, absorbing=True, absorbing_rewards=True).map(lambda m: {"mdp": m}),
         sts.mdps(gamma=st.floats(0.9, 0.999)).map(lambda m: {"mdp": m}),
         sts.episodic_mdps().map(lambda m: {"mdp": m}),
     )
@@ -83,22 +119,31 @@ def _sup(x: np.ndarray) -> float:
     return float(np.max(np.abs(x), initial=0.0))
 
 
+#: The contraction checks draw gamma in [0, 1]; their fixed-point part needs the oracle's
+#: solve of (I - gamma P_pi) V = R_pi, which float64 can do (to 1e-12 relative) up to here.
+#: Beyond it the system is nearly singular (at gamma = 1 - 2^-53 LU meets a zero pivot).
+_GAMMA_SOLVABLE = 1.0 - 1e-9
+
+
 # ---------------------------------------------------------------------------- contraction
 @theorem(
     id="bellman-contraction",
-    title="The Bellman optimality backup is a contraction",
+    title="The Bellman optimality backup is a contraction with fixed point V*",
     statement=r"""
 For every MDP and all value functions $V, U$,
 $\|T V - T U\|_\infty \le \gamma \|V - U\|_\infty$, where
-$(T V)(s) = \max_a \big[R(s,a) + \gamma \sum_{s'} P_{sa}(s') V(s')\big]$.
+$(T V)(s) = \max_a \big[R(s,a) + \gamma \sum_{s'} P_{sa}(s') V(s')\big]$; for $\gamma < 1$
+its fixed point is the optimal value: $T V^* = V^*$ (the Bellman optimality equation).
 """,
-    source=f"{NOTES}, section 2 (why value iteration converges); Puterman (1994), Proposition 6.2.4; "
-    "Sutton & Barto (2018), section 4.4",
+    source=f"{NOTES}, section 2 (why value iteration converges) and equation (2); Puterman (1994), "
+    "Proposition 6.2.4 and Theorem 6.2.5; Sutton & Barto (2018), section 4.4, equation (4.1)",
     uses=("bellman_optimality_backup",),
     strategy=_mdp_and_two_values(),
     chapter="value-iteration",
 )
 def check_bellman_contraction(ex: dict[str, Any], impl: Any) -> None:
+    """||T V - T U|| <= gamma ||V - U||, and T V* = V* for V* by brute force (the oracle),
+    for gamma <= 1 - 1e-9 (see ``_GAMMA_SOLVABLE``)."""
     mdp, V, U = ex["mdp"], ex["V"], ex["U"]
     TV = vector(call(impl, "bellman_optimality_backup", mdp, V.copy()), mdp.n_states, "T V")
     TU = vector(call(impl, "bellman_optimality_backup", mdp, U.copy()), mdp.n_states, "T U")
@@ -107,23 +152,44 @@ def check_bellman_contraction(ex: dict[str, Any], impl: Any) -> None:
         raise TheoremViolation(
             f"||TV - TU|| = {lhs:.6g} > gamma ||V - U|| = {rhs:.6g}; TV = {fmt(TV)}, TU = {fmt(TU)}"
         )
+    if mdp.gamma <= _GAMMA_SOLVABLE:
+        V_star, _ = orc.optimal(mdp)
+        TV_star = vector(call(impl, "bellman_optimality_backup", mdp, V_star.copy()), mdp.n_states, "T V*")
+        _fixed_point(TV_star, V_star, "T V*", "V*", _sup(mdp.R))
+
+
+def _fixed_point(TV: np.ndarray, V: np.ndarray, T_name: str, V_name: str, r_max: float) -> None:
+    """TV = V within 1e-9 (1 + |V| + R_max): V is the operator's fixed point."""
+    gap = _sup(TV - V)
+    if gap > 1e-9 * (1.0 + _sup(V) + r_max):
+        s = int(np.argmax(np.abs(TV - V)))
+        raise TheoremViolation(
+            f"{V_name} = {fmt(V)} (exact, from the oracle) is not a fixed point: {T_name} = {fmt(TV)}, "
+            f"||{T_name} - {V_name}|| = {gap:.6g}, at state {s}: {TV[s]:.9g} vs {V[s]:.9g}"
+        )
 
 
 @theorem(
     id="bellman-expectation-contraction",
-    title="The Bellman expectation backup is a contraction",
+    title="The Bellman expectation backup is a contraction with fixed point V^pi",
     statement=r"""
 For every MDP, every policy $\pi$ (deterministic or stochastic) and all $V, U$,
 $\|T^\pi V - T^\pi U\|_\infty \le \gamma \|V - U\|_\infty$, where
-$(T^\pi V)(s) = \sum_a \pi(a \mid s)\big[R(s,a) + \gamma \sum_{s'} P_{sa}(s') V(s')\big]$.
+$(T^\pi V)(s) = \sum_a \pi(a \mid s)\big[R(s,a) + \gamma \sum_{s'} P_{sa}(s') V(s')\big]$;
+for $\gamma < 1$ its fixed point is the value of the policy, $T^\pi V^\pi = V^\pi$, where
+$V^\pi$ solves $(I - \gamma P_\pi) V = R_\pi$ (the notes' Bellman equations).
 """,
-    source=f"{NOTES}, section 1 (Bellman equations); Sutton & Barto (2018), section 4.1; "
-    "Puterman (1994), Proposition 6.2.4",
+    source=f"{NOTES}, section 1 (Bellman equations, equation (1)); Sutton & Barto (2018), section 4.1, "
+    "equation (4.4); Puterman (1994), Proposition 6.2.4 and Theorem 6.1.1",
     uses=("bellman_expectation_backup",),
     strategy=_mdp_and_two_values(with_policy=True),
     chapter="value-iteration",
 )
 def check_expectation_contraction(ex: dict[str, Any], impl: Any) -> None:
+    """||T^pi V - T^pi U|| <= gamma ||V - U||, and T^pi V^pi = V^pi for V^pi from the
+    oracle's dense solve of (I - gamma P_pi) V = R_pi: a backup that applies gamma twice is
+    still a monotone contraction, but not with this fixed point. The fixed point is checked
+    for gamma <= 1 - 1e-9 (see ``_GAMMA_SOLVABLE``)."""
     mdp, V, U, pi = ex["mdp"], ex["V"], ex["U"], ex["policy"]
     name = "bellman_expectation_backup"
     TV = vector(call(impl, name, mdp, V.copy(), pi.copy()), mdp.n_states, "T^pi V")
@@ -131,6 +197,10 @@ def check_expectation_contraction(ex: dict[str, Any], impl: Any) -> None:
     lhs, rhs = _sup(TV - TU), mdp.gamma * _sup(V - U)
     if lhs > rhs + 1e-9 * (1.0 + _sup(TV) + _sup(TU)):
         raise TheoremViolation(f"||T^pi V - T^pi U|| = {lhs:.6g} > gamma ||V - U|| = {rhs:.6g}")
+    if mdp.gamma <= _GAMMA_SOLVABLE:
+        V_pi = orc.evaluate(mdp, pi)
+        TV_pi = vector(call(impl, name, mdp, V_pi.copy(), pi.copy()), mdp.n_states, "T^pi V^pi")
+        _fixed_point(TV_pi, V_pi, "T^pi V^pi", "V^pi", _sup(mdp.R))
 
 
 @theorem(
@@ -178,9 +248,11 @@ $V_{k+1} = T V_k$ converges to it from every initial $V_0$ (Banach's fixed-point
     chapter="value-iteration",
 )
 def check_fixed_point(ex: dict[str, Any], impl: Any) -> None:
+    """From V0 and V1, value_iteration(tol) ends within tol of V* (the brute-force oracle)
+    at a V with ||T V - V|| <= 2 tol (T computed by the oracle)."""
     mdp = ex["mdp"]
     S, tol = mdp.n_states, tolerance(mdp, 1e-6)
-    V_star = ref.policy_iteration(mdp).V  # exact linear solves: the sharpest oracle
+    V_star, _ = orc.optimal(mdp)
     for name in ("V0", "V1"):
         res = call(impl, "value_iteration", mdp, tol=tol, V0=ex[name].copy())
         V = vector(res.V, S, f"value_iteration(mdp, V0={name}).V")
@@ -190,7 +262,7 @@ def check_fixed_point(ex: dict[str, Any], impl: Any) -> None:
                 f"from {name} = {fmt(ex[name])}, value iteration returned V = {fmt(V)}, "
                 f"{err:.3g} from the fixed point V* = {fmt(V_star)} (tolerance {tol:.3g})"
             )
-        residual = _sup(ref.bellman_optimality_backup(mdp, V) - V)
+        residual = _sup(orc.action_values(mdp, V).max(axis=1) - V)
         if residual > 2 * tol:
             raise TheoremViolation(f"from {name}, V is not a fixed point: ||T V - V|| = {residual:.3g}")
 
@@ -212,8 +284,9 @@ $k \ge 0$ and every $V_0$.
     chapter="value-iteration",
 )
 def check_rate(ex: dict[str, Any], impl: Any) -> None:
+    """||T^i V_0 - V*|| <= gamma^i ||V_0 - V*|| for i = 1..k, V* from the brute-force oracle."""
     mdp, V, k = ex["mdp"], ex["V0"].copy(), ex["k"]
-    V_star = ref.policy_iteration(mdp).V
+    V_star, _ = orc.optimal(mdp)
     d0 = _sup(V - V_star)
     for i in range(1, k + 1):
         V = vector(call(impl, "bellman_optimality_backup", mdp, V), mdp.n_states, f"V_{i}")
@@ -229,10 +302,10 @@ def check_rate(ex: dict[str, Any], impl: Any) -> None:
     id="value-iteration-epsilon-optimal",
     title="The stopping rule returns an epsilon-optimal policy",
     statement=r"""
-`value_iteration(mdp, tol=epsilon)` stops at a $V$ with $\|V - V^*\|_\infty \le \varepsilon$
-whose greedy policy $\pi$ is $\varepsilon$-optimal: $V^\pi(s) \ge V^*(s) - \varepsilon$ for
-every state. Stopping once $\|V_{k+1} - V_k\|_\infty < \varepsilon (1-\gamma) / (2\gamma)$
-guarantees both.
+`value_iteration(mdp, tol=epsilon)` stops once
+$\|V_{k+1} - V_k\|_\infty < \varepsilon (1-\gamma) / (2\gamma)$, at $V = V_{k+1}$ with
+$\|V - V^*\|_\infty < \varepsilon / 2$, whose greedy policy $\pi$ is $\varepsilon$-optimal:
+$V^\pi(s) \ge V^*(s) - \varepsilon$ for every state.
 """,
     source=f"Puterman (1994), Theorem 6.3.1; Williams and Baird (1993); {NOTES}, section 2",
     uses=("value_iteration",),
@@ -244,17 +317,23 @@ def check_epsilon_optimal(ex: dict[str, Any], impl: Any) -> None:
 
 
 def _check_epsilon_optimal_planner(name: str, ex: dict[str, Any], impl: Any) -> None:
-    """``name(mdp, tol=epsilon)`` returns V within epsilon of V* and an epsilon-optimal policy."""
+    """``name(mdp, tol=epsilon)`` returns V within epsilon / 2 of V* and an epsilon-optimal
+    policy (Puterman 1994, Theorem 6.3.1). V* comes from the brute-force oracle and V^pi from
+    the oracle's dense solve, never from the reference's planners."""
     mdp, eps = ex["mdp"], ex["epsilon"]
     res = call(impl, name, mdp, tol=eps)
     V = vector(res.V, mdp.n_states, f"{name}(...).V")
     policy = int_policy(res.policy, mdp, f"{name}(...).policy")
-    V_star = ref.policy_iteration(mdp).V  # exact linear solves: the sharpest oracle
+    V_star, _ = orc.optimal(mdp)
     slack = tolerance(mdp, 1e-9)
     err = _sup(V - V_star)
-    if err > eps + slack:
-        raise TheoremViolation(f"{name}: ||V - V*|| = {err:.6g} > epsilon = {eps:.6g}")
-    V_pi = ref.policy_evaluation(mdp, policy)
+    if err > eps / 2 + slack:
+        s = int(np.argmax(np.abs(V - V_star)))
+        raise TheoremViolation(
+            f"{name}: ||V - V*|| = {err:.6g} > epsilon / 2 = {eps / 2:.6g} (epsilon = {eps:.6g}, "
+            f"gamma = {mdp.gamma}): V({s}) = {V[s]:.9g}, V*({s}) = {V_star[s]:.9g}"
+        )
+    V_pi = orc.evaluate(mdp, policy)
     loss = float(np.max(V_star - V_pi))
     if loss > eps + slack:
         s = int(np.argmax(V_star - V_pi))
@@ -269,8 +348,9 @@ def _check_epsilon_optimal_planner(name: str, ex: dict[str, Any], impl: Any) -> 
     title="Gauss-Seidel value iteration returns an epsilon-optimal policy",
     statement=r"""
 Updating the states in place, each with the newest values, is a $\gamma$-contraction with
-fixed point $V^*$; `gauss_seidel_value_iteration(mdp, tol=epsilon)` returns $V$ with
-$\|V - V^*\|_\infty \le \varepsilon$ and a policy $\pi$ with
+fixed point $V^*$; `gauss_seidel_value_iteration(mdp, tol=epsilon)`, certified by one
+ordinary backup with $\|T V - V\|_\infty < \varepsilon (1-\gamma) / (2\gamma)$, returns $T V$
+with $\|T V - V^*\|_\infty < \varepsilon / 2$ and a policy $\pi$ with
 $V^\pi(s) \ge V^*(s) - \varepsilon$ for every state.
 """,
     source="Puterman (1994), section 6.3.3 and Theorem 6.3.1; Sutton & Barto (2018), section 4.5",
@@ -288,8 +368,9 @@ def check_gauss_seidel(ex: dict[str, Any], impl: Any) -> None:
     statement=r"""
 Modified policy iteration, $\pi_{n+1} = \mathrm{greedy}(V_n)$,
 $V_{n+1} = (T^{\pi_{n+1}})^m T V_n$, converges to $V^*$ for every $m \ge 0$, and
-`modified_policy_iteration(mdp, tol=epsilon)` returns $V$ with
-$\|V - V^*\|_\infty \le \varepsilon$ and an $\varepsilon$-optimal policy.
+`modified_policy_iteration(mdp, tol=epsilon)`, stopping once
+$\|T V_n - V_n\|_\infty < \varepsilon (1-\gamma) / (2\gamma)$, returns $V = T V_n$ with
+$\|V - V^*\|_\infty < \varepsilon / 2$ and an $\varepsilon$-optimal policy.
 """,
     source="Puterman (1994), section 6.5, Theorem 6.5.5; Sutton & Barto (2018), section 4.6",
     uses=("modified_policy_iteration",),
@@ -311,20 +392,24 @@ state $V^{\pi'}(s) \ge Q^\pi(s, \pi'(s)) \ge V^\pi(s)$.
     source=f"{NOTES}, section 2 (policy iteration); Sutton & Barto (2018), section 4.2, "
     "equations (4.7)-(4.8)",
     uses=("policy_evaluation", "greedy_policy"),
-    strategy=_mdp_and_policy(),
+    strategy=_mdp_and_policy(episodic=True),
     chapter="policy-iteration",
 )
 def check_policy_improvement(ex: dict[str, Any], impl: Any) -> None:
+    """policy_evaluation(pi) is V^pi (the oracle's dense solve); greedy_policy(V^pi) maximizes
+    Q^pi = R + gamma P V^pi (any maximizer within tolerance: ties may go either way); and
+    policy_evaluation(pi') >= Q^pi(s, pi'(s)) >= V^pi(s)."""
     mdp, pi = ex["mdp"], ex["policy"]
     S, tol = mdp.n_states, tolerance(mdp)
+    V_pi = orc.evaluate(mdp, pi)
     V = vector(call(impl, "policy_evaluation", mdp, pi.copy()), S, "policy_evaluation(mdp, pi)")
-    residual = _sup(ref.bellman_expectation_backup(mdp, V, pi) - V)
-    if residual > tol:
+    if _sup(V - V_pi) > tol:
         raise TheoremViolation(
-            f"policy_evaluation(mdp, pi) = {fmt(V)} is not V^pi: ||T^pi V - V|| = {residual:.3g}"
+            f"policy_evaluation(mdp, pi) = {fmt(V)} is not V^pi = {fmt(V_pi)} (the solution of "
+            f"(I - gamma P_pi) V = R_pi): they differ by {_sup(V - V_pi):.3g} > {tol:.3g}"
         )
-    new = int_policy(call(impl, "greedy_policy", mdp, V.copy()), mdp, "greedy_policy(mdp, V^pi)")
-    Q = ref.q_from_v(mdp, V)
+    new = int_policy(call(impl, "greedy_policy", mdp, V_pi.copy()), mdp, "greedy_policy(mdp, V^pi)")
+    Q = orc.action_values(mdp, V_pi)
     if np.any(Q[np.arange(S), new] < Q.max(axis=1) - tol):
         s = int(np.flatnonzero(Q[np.arange(S), new] < Q.max(axis=1) - tol)[0])
         raise TheoremViolation(
@@ -332,12 +417,12 @@ def check_policy_improvement(ex: dict[str, Any], impl: Any) -> None:
         )
     V_new = vector(call(impl, "policy_evaluation", mdp, new.copy()), S, "policy_evaluation(mdp, pi')")
     lower = Q[np.arange(S), new]
-    bad = np.flatnonzero(V_new < lower - tol)
+    bad = np.flatnonzero((V_new < lower - tol) | (lower < V_pi - tol))
     if bad.size:
         s = int(bad[0])
         raise TheoremViolation(
-            f"V^pi'({s}) = {V_new[s]:.6g} < Q^pi({s}, pi'({s})) = {lower[s]:.6g} <= ... "
-            f"(V^pi({s}) = {V[s]:.6g})"
+            f"V^pi'({s}) = {V_new[s]:.6g} >= Q^pi({s}, pi'({s})) = {lower[s]:.6g} >= "
+            f"V^pi({s}) = {V_pi[s]:.6g} fails"
         )
 
 
@@ -360,15 +445,15 @@ def check_policy_iteration(ex: dict[str, Any], impl: Any) -> None:
     res = call(impl, "policy_iteration", mdp)
     policy = int_policy(res.policy, mdp, "policy_iteration(mdp).policy")
     V = vector(res.V, mdp.n_states, "policy_iteration(mdp).V")
-    oracle = ref.linear_programming(mdp)
-    bad = optimal_actions_violations(mdp, policy, oracle.Q, tol)
+    V_star, Q_star = orc.optimal(mdp)  # brute force over every deterministic policy
+    bad = optimal_actions_violations(mdp, policy, Q_star, tol)
     if bad.size:
         s = int(bad[0])
         raise TheoremViolation(
-            f"policy iteration chose action {policy[s]} in state {s}, but Q*({s}, .) = {fmt(oracle.Q[s])}"
+            f"policy iteration chose action {policy[s]} in state {s}, but Q*({s}, .) = {fmt(Q_star[s])}"
         )
-    if _sup(V - oracle.V) > tol:
-        raise TheoremViolation(f"policy_iteration(mdp).V = {fmt(V)} but V* = {fmt(oracle.V)}")
+    if _sup(V - V_star) > tol:
+        raise TheoremViolation(f"policy_iteration(mdp).V = {fmt(V)} but V* = {fmt(V_star)}")
 
 
 @theorem(
@@ -393,8 +478,7 @@ def check_planners_agree(ex: dict[str, Any], impl: Any) -> None:
         "policy_iteration": call(impl, "policy_iteration", mdp),
         "linear_programming": call(impl, "linear_programming", mdp),
     }
-    Q_star = ref.policy_iteration(mdp).Q
-    V_star = Q_star.max(axis=1)
+    V_star, Q_star = orc.optimal(mdp)  # brute force, not one of the planners judged here
     for name, res in results.items():
         V = vector(res.V, mdp.n_states, f"{name}(mdp).V")
         if _sup(V - V_star) > tol:
@@ -411,7 +495,11 @@ def check_planners_agree(ex: dict[str, Any], impl: Any) -> None:
 # ---------------------------------------------------------------------------- evaluation
 @st.composite
 def _mdp_policy_maybe_episodic(draw: Any) -> dict[str, Any]:
-    mdp = draw(st.one_of(sts.mdps(absorbing=True), sts.episodic_mdps()))
+    mdp = draw(
+        st.one_of(
+            sts.mdps(absorbing=True), sts.episodic_mdps(), sts.mdps(absorbing=True, absorbing_rewards=True)
+        )
+    )
     return {"mdp": mdp, "policy": draw(sts.policies(mdp))}
 
 
@@ -432,17 +520,8 @@ $Q^\pi(s, a) = R(s, a) + \gamma \sum_{s'} P_{sa}(s') V^\pi(s')$.
 def check_value_q(ex: dict[str, Any], impl: Any) -> None:
     mdp, policy = ex["mdp"], ex["policy"]
     S, A = mdp.n_states, mdp.n_actions
-    pi = ref.policy_matrix(mdp, policy)
-    # Q^pi from its own (S*A)-dimensional linear system, independently of V^pi.
-    P2 = mdp.dense_P().reshape(S * A, S)
-    Pi = np.zeros((S, S * A))
-    Pi[np.repeat(np.arange(S), A), np.arange(S * A)] = pi.ravel()
-    M = np.eye(S * A) - mdp.gamma * P2 @ Pi
-    terminal = np.repeat(mdp.absorbing_states(), A) if mdp.gamma == 1.0 else np.zeros(S * A, bool)
-    Q_pi = np.zeros(S * A)
-    keep = ~terminal
-    Q_pi[keep] = np.linalg.solve(M[np.ix_(keep, keep)], mdp.R.ravel()[keep])
-    Q_pi = Q_pi.reshape(S, A)
+    pi = orc.policy_probabilities(mdp, policy)
+    Q_pi = orc.evaluate_q(mdp, policy)  # its own (S*A)-dimensional linear system, not via V^pi
     tol = tolerance(mdp)
     V = vector(call(impl, "policy_evaluation", mdp, policy.copy()), S, "policy_evaluation(mdp, pi)")
     expected_V = np.einsum("sa,sa->s", pi, Q_pi)
@@ -503,36 +582,63 @@ $\|V_{k+1} - V^\pi\|_\infty \le \text{tol}$.
 def check_iterative_evaluation(ex: dict[str, Any], impl: Any) -> None:
     mdp, pi, tol = ex["mdp"], ex["policy"], ex["tol"]
     V = vector(call(impl, "iterative_policy_evaluation", mdp, pi.copy(), tol=tol), mdp.n_states, "V")
-    V_pi = ref.policy_evaluation(mdp, pi)
+    V_pi = orc.evaluate(mdp, pi)  # dense solve of (I - gamma P_pi) V = R_pi
     err = _sup(V - V_pi)
     if err > tol * (1 + 1e-9) + 1e-12:
         raise TheoremViolation(f"||V - V^pi|| = {err:.6g} > tol = {tol:.6g}")
 
 
 # ---------------------------------------------------------------------------- symbolic
+@st.composite
+def _gamma_reward_and_absorbing(draw: Any) -> dict[str, Any]:
+    g = draw(sts.gammas(0.999))
+    ex: dict[str, Any] = {"gamma": g, "r_max": draw(st.floats(-100.0, 100.0, width=32))}
+    ex["mdp"] = draw(sts.mdps(gamma=st.just(g), absorbing=True, absorbing_rewards=True))
+    ex["policy"] = draw(sts.policies(ex["mdp"]))
+    return ex
+
+
 @theorem(
     id="geometric-series-bound",
     title="The geometric series of rewards, and its tightness",
     statement=r"""
 $\sum_{t=0}^{\infty} \gamma^t R_{\max} = \dfrac{R_{\max}}{1-\gamma}$ for $0 \le \gamma < 1$
 (derived by sympy), and the one-state MDP that earns $R_{\max}$ forever has exactly this
-value, so the bound of `value-bound` is tight.
+value, so the bound of `value-bound` is tight. So has every absorbing state of any MDP
+($P_{sa}(s) = 1$ for every $a$), which earns its reward forever and is terminal only if
+that reward is 0: $V^\pi(s) = \sum_a \pi(a \mid s) R(s, a) / (1 - \gamma)$.
 """,
-    source=f"{NOTES}, section 1; Sutton & Barto (2018), equation (3.10)",
+    source=f"{NOTES}, section 1; Sutton & Barto (2018), equation (3.10) and section 3.4 (absorbing states)",
     uses=("policy_evaluation",),
-    strategy=st.fixed_dictionaries({"gamma": sts.gammas(0.999), "r_max": st.floats(-100.0, 100.0, width=32)}),
+    strategy=_gamma_reward_and_absorbing(),
     chapter="mdps",
 )
 def check_geometric_series(ex: dict[str, Any], impl: Any) -> None:
+    """The sympy sum, then V of the one-state MDP and of every absorbing state of ``mdp``
+    against the closed form r / (1 - gamma) with r the reward the policy earns there."""
     series, closed = symbolic.geometric_series_bound()
     if sympy.simplify(series - closed) != 0:
         raise TheoremViolation(f"sympy sums the series to {series}, not {closed}")
     g, r = ex["gamma"], ex["r_max"]
-    mdp = ref.TabularMDP(np.ones((1, 1, 1)), np.array([[r]]), g)
-    V = vector(call(impl, "policy_evaluation", mdp, np.array([0])), 1, "policy_evaluation")
+    one = ref.TabularMDP(np.ones((1, 1, 1)), np.array([[r]]), g)
+    V = vector(call(impl, "policy_evaluation", one, np.array([0])), 1, "policy_evaluation")
     expected = float(closed.subs({symbolic.gamma: g, symbolic.r_max: r}))
     if abs(V[0] - expected) > 1e-9 * (1 + abs(expected)):
         raise TheoremViolation(f"the one-state MDP has V = {V[0]!r}, but R_max/(1-gamma) = {expected!r}")
+    mdp, policy = ex["mdp"], ex["policy"]
+    S = mdp.n_states
+    stays = np.all(orc.transitions(mdp)[np.arange(S), :, np.arange(S)] == 1.0, axis=1)
+    if not stays.any():
+        return
+    V = vector(call(impl, "policy_evaluation", mdp, policy.copy()), S, "policy_evaluation(mdp, policy)")
+    R_pi = np.einsum("sa,sa->s", orc.policy_probabilities(mdp, policy), mdp.R)
+    for s in np.flatnonzero(stays):
+        want = float(closed.subs({symbolic.gamma: g, symbolic.r_max: float(R_pi[s])}))
+        if abs(V[s] - want) > 1e-9 * (1 + abs(want)):
+            raise TheoremViolation(
+                f"state {s} is absorbing and earns R_pi({s}) = {R_pi[s]!r} forever, so V^pi({s}) = "
+                f"R_pi({s}) / (1 - gamma) = {want!r}, but policy_evaluation gives {V[s]!r}"
+            )
 
 
 @theorem(

@@ -19,6 +19,23 @@ transition row as above (which may also land in a terminal state):
 So each step ends the episode with probability at least 1/16 under any policy, the episode
 lasts 16 steps on average at most, and |V^pi| <= 16 * reward_scale. Shrinking leads to a
 single terminal state at index 0 to which every move goes.
+
+Three options reach what those defaults leave out (each draws nothing extra when off, so
+the default draws are unchanged):
+
+- ``mdps(absorbing=True, absorbing_rewards=True)``: some absorbing states keep a nonzero
+  reward. They are not terminal: such a state s earns its reward forever, so under
+  gamma < 1, V^pi(s) = sum_a pi(a|s) R(s, a) / (1 - gamma) (a geometric series).
+- ``episodic_mdps(loops=True)``: undiscounted MDPs with improper policies, in the setting of
+  stochastic shortest paths (Bertsekas and Tsitsiklis 1996, section 2.1). Every non-terminal
+  state keeps one exit action of the construction above; its other actions may be loops
+  (rows D_sa over all states, with no forced stop) that cost at least reward_scale / 16 per
+  step (R(s, a) <= -reward_scale / 16). A policy that can stay forever among loop moves is
+  improper with return -infinity, so V* is finite and reached by a proper policy.
+- ``improper_policies()``: an undiscounted MDP and a policy that is improper because it
+  stays forever in a closed set C of non-terminal states, each earning a nonzero reward
+  under the policy (an absorbing state with nonzero reward when C is one state that keeps
+  itself); policy evaluation must refuse it with a clear ``ValueError``.
 """
 
 from __future__ import annotations
@@ -43,6 +60,7 @@ __all__ = [
     "policies",
     "deterministic_policies",
     "stochastic_policies",
+    "improper_policies",
 ]
 
 REWARD_SCALE = 10.0
@@ -105,11 +123,14 @@ def mdps(
     absorbing: bool = False,
     ties: bool = False,
     reward_scale: float = REWARD_SCALE,
+    absorbing_rewards: bool = False,
 ) -> TabularMDP:
     """Random finite MDPs, dense or scipy.sparse.
 
-    ``absorbing`` makes some states terminal (absorbing, zero reward); ``ties`` copies some
-    actions onto others so that several actions are exactly equally good.
+    ``absorbing`` makes some states absorbing (P_sa(s) = 1 for every a), with zero reward
+    (terminal) unless ``absorbing_rewards``, which lets a drawn subset of them keep their
+    drawn rewards (absorbing but not terminal); ``ties`` copies some actions onto others so
+    that several actions are exactly equally good.
     """
     S = draw(st.integers(min_states, max_states))
     A = draw(st.integers(min_actions, max_actions))
@@ -126,6 +147,8 @@ def mdps(
         P[terminal] = 0.0
         for s in np.flatnonzero(terminal):
             P[s, :, s] = 1.0
+        if absorbing_rewards:
+            terminal &= ~draw(hnp.arrays(np.bool_, (S,)))  # these absorbing states keep R
         R[terminal] = 0.0
     g = draw(gammas() if gamma is None else gamma)
     return _finish(draw, P, R, g, st.booleans() if sparse is None else sparse)
@@ -139,6 +162,7 @@ def episodic_mdps(
     sparse: st.SearchStrategy[bool] | None = None,
     reward_scale: float = REWARD_SCALE,
     min_states: int = 1,
+    loops: bool = False,
 ) -> TabularMDP:
     """Undiscounted (gamma = 1) episodic MDPs in which every policy is proper.
 
@@ -146,6 +170,11 @@ def episodic_mdps(
     (s, a) the episode ends with probability at least 1/16 at each step, split over the
     terminal states (see the module doc). So every policy terminates with probability 1 and
     every value is bounded by 16 * reward_scale. With S = 1 the only state is terminal.
+
+    With ``loops``, every non-terminal state keeps one such exit action, and its other
+    actions may instead be loops: a row over all states with no forced stop and a reward of
+    at most -reward_scale / 16. Improper policies exist then, all with return -infinity, and
+    V* is the value of a proper policy (see the module doc).
     """
     if not 1 <= min_states <= max_states:
         raise ValueError(f"need 1 <= min_states <= max_states, got {min_states} and {max_states}")
@@ -159,9 +188,14 @@ def episodic_mdps(
     E[:, :, T] = draw(dirichlet_rows(S, A, T.size))
     stop = draw(hnp.arrays(np.float64, (S, A), elements=st.floats(0.0625, 1.0, width=32)))
     P = (1.0 - stop)[:, :, None] * D + stop[:, :, None] * E
+    R = draw(rewards(S, A, reward_scale))
+    if loops:
+        loop = draw(hnp.arrays(np.bool_, (S, A)))
+        loop[np.arange(S), draw(hnp.arrays(np.int64, (S,), elements=st.integers(0, A - 1)))] = False
+        P[loop] = D[loop]
+        R[loop] = -np.abs(R[loop]) - reward_scale / 16
     P[T] = 0.0
     P[T, :, T] = 1.0
-    R = draw(rewards(S, A, reward_scale))
     R[T] = 0.0
     return _finish(draw, P, R, 1.0, st.booleans() if sparse is None else sparse)
 
@@ -186,3 +220,56 @@ def stochastic_policies(draw: Any, mdp: TabularMDP) -> np.ndarray:
 def policies(mdp: TabularMDP) -> st.SearchStrategy[np.ndarray]:
     """Deterministic (S,) integer policies or stochastic (S, A) ones."""
     return st.one_of(deterministic_policies(mdp), stochastic_policies(mdp))
+
+
+@st.composite
+def improper_policies(draw: Any, max_states: int = 6, max_actions: int = 3) -> dict[str, Any]:
+    """``{"mdp", "policy", "closed"}``: an undiscounted MDP and a policy that is improper.
+
+    A nonempty set ``closed`` (a boolean mask) of non-terminal states is closed under the
+    policy: from each of its states the policy's action moves within the set (by a
+    Dirichlet row over it) and earns a reward of magnitude at least 1/2. So the chain stays
+    there forever and its undiscounted return diverges (or oscillates). A drawn subset of the
+    other states is terminal; the remaining rows are arbitrary, so an MDP may still have
+    proper policies. With ``trap`` every action of the closed states stays in the set (then
+    no policy is proper from there: an absorbing state with nonzero reward, when the set is
+    one state). The policy is deterministic, or stochastic with its mass on the closed
+    actions inside the set.
+    """
+    S = draw(st.integers(1, max_states))
+    A = draw(st.integers(1, max_actions))
+    closed = draw(hnp.arrays(np.bool_, (S,)))
+    closed[draw(st.integers(0, S - 1))] = True
+    C = np.flatnonzero(closed)
+    terminal = draw(hnp.arrays(np.bool_, (S,))) & ~closed
+    P = draw(transition_rows(S, A))
+    R = draw(rewards(S, A))
+    policy = draw(_int_policies(S, A))
+    trap = draw(st.booleans())
+    inside = draw(dirichlet_rows(C.size, A, C.size))  # (|C|, A, |C|)
+    for i, s in enumerate(C):
+        moves = range(A) if trap else [int(policy[s])]
+        for a in moves:
+            P[s, a] = 0.0
+            P[s, a, C] = inside[i, a]
+    size = draw(hnp.arrays(np.float64, (C.size,), elements=st.floats(0.5, REWARD_SCALE, width=32)))
+    sign = np.where(draw(hnp.arrays(np.bool_, (C.size,))), -1.0, 1.0)
+    R[C, policy[C]] = sign * size
+    P[terminal] = 0.0
+    for s in np.flatnonzero(terminal):
+        P[s, :, s] = 1.0
+    R[terminal] = 0.0
+    mdp = _finish(draw, P, R, 1.0, st.booleans())
+    pi: np.ndarray = policy
+    if draw(st.booleans()):
+        W = draw(hnp.arrays(np.float64, (S, A), elements=st.floats(0.0, 1.0, width=32)))
+        W[np.arange(S), policy] += 1.0
+        W[C] = 0.0
+        W[C, policy[C]] = 1.0
+        pi = W / W.sum(axis=1, keepdims=True)
+    return {"mdp": mdp, "policy": pi, "closed": closed}
+
+
+def _int_policies(S: int, A: int) -> st.SearchStrategy[np.ndarray]:
+    """(S,) integer policies of S states and A actions."""
+    return hnp.arrays(np.int64, (S,), elements=st.integers(0, A - 1))
