@@ -113,10 +113,14 @@ def rendered_statement(box: str) -> tuple[list[str], str]:
     return maths, _words(text)
 
 
+_EMPHASIS = re.compile(r"(?<![\\\w*])\*([^*\s][^*]*?)\*(?![\w*])")
+
+
 def expected_statement(thm: theory.Theorem) -> tuple[list[str], str]:
-    """The same pair for the registry's statement (MyST: $...$ math, `code`)."""
+    """The same pair for the registry's statement (MyST: $...$ math, `code`, *emphasis*)."""
     maths = [_words(m) for m in _DOLLAR_MATH.findall(thm.statement)]
-    return maths, _words(_DOLLAR_MATH.sub(" [math] ", thm.statement).replace("`", ""))
+    prose = _EMPHASIS.sub(r"\1", _DOLLAR_MATH.sub(" [math] ", thm.statement))
+    return maths, _words(prose.replace("`", ""))
 
 
 def box_problems(thm: theory.Theorem, boxes: dict[str, str]) -> list[str]:
