@@ -114,6 +114,26 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
         {"value-iteration-epsilon-optimal", "bellman-fixed-point", "value-iteration-matches-reference"},
         "> epsilon",
     ),
+    "bug_double_q_one_table.py": (
+        "double_q_learning",
+        {"double-q-two-estimators"},
+        "no sequence of coins makes Double Q-learning's updates",
+    ),
+    "bug_q_learning_bootstraps_terminal.py": (
+        "q_learning",
+        {"q-learning-converges"},
+        "after 300 episodes q_learning gives Q",
+    ),
+    "bug_mc_every_visit.py": (
+        "mc_prediction",
+        {"mc-sample-average"},
+        "mc_prediction(..., first_visit=True)",
+    ),
+    "bug_learning_global_rng.py": (
+        "td0_prediction",
+        {"td0-prediction-matches-reference"},
+        "gave two results for the same seed",
+    ),
     "bug_pins_last_state.py": (
         "policy_evaluation",
         {"value-q-consistency", "policy-evaluation-matches-reference"},
@@ -255,6 +275,7 @@ CORRECT = [
     "correct_notebook.ipynb",
     "correct_notebook_jupyter.ipynb",
     "correct_td_and_bandits.py",
+    "correct_learning.py",
 ]
 
 
@@ -268,11 +289,12 @@ def test_correct_alternatives_get_full_marks(name: str) -> None:
 
 
 def test_the_correct_submissions_cover_every_graded_function() -> None:
-    tabular = [n for n in GRADED if n not in defined_functions(SUBMISSIONS / "correct_td_and_bandits.py")]
+    others = ("correct_td_and_bandits.py", "correct_learning.py")
+    elsewhere = {n for name in others for n in defined_functions(SUBMISSIONS / name)}
+    tabular = [n for n in GRADED if n not in elsewhere]
     for name in ("correct_vectorized.py", "correct_loops.py"):
         assert defined_functions(SUBMISSIONS / name) == tabular
-    covered = set(tabular) | set(defined_functions(SUBMISSIONS / "correct_td_and_bandits.py"))
-    assert covered == set(GRADED)
+    assert set(tabular) | elsewhere == set(GRADED)
 
 
 def test_by_default_the_functions_the_submission_defines_are_graded() -> None:

@@ -140,12 +140,17 @@ def test_report_of_a_hostile_submission_is_deterministic() -> None:
 
 # ---------------------------------------------------------------- the sandbox itself
 def test_worker_runs_in_its_own_process_and_directory() -> None:
-    src = "import os\ndef where():\n    return [os.getpid(), os.getcwd()]\n"
+    marker = f"rlref-marker-{os.getpid()}"
+    src = (
+        f"import os\ndef where():\n    open({marker!r}, 'w').close()\n    return [os.getpid(), os.getcwd()]\n"
+    )
     with Sandbox(src, time_limit=5.0) as sb:
         out = sb.call("where", (), {})
     assert out.ok
     pid, cwd = out.value
-    assert pid != os.getpid() and cwd != os.getcwd() and not Path(cwd).exists()
+    assert pid != os.getpid() and cwd != os.getcwd()
+    # Its folder is gone (or, in a mount namespace, was never the grader's to see).
+    assert not (Path(cwd) / marker).exists()
 
 
 def test_a_hung_worker_is_killed_and_replaced() -> None:

@@ -8,13 +8,17 @@ fails the mutant again while the reference passes it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
+from unittest import mock
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from mutant_harness import assert_caught, theorems_of
 
 import reference as ref
+import reference.learning as loops
 from reference import ControlResult, PredictionResult
 
 
@@ -109,6 +113,89 @@ def q_learning_max_over_current_state(
     return ControlResult(Q, np.array(returns), np.array(lengths), np.array(firsts))
 
 
+class _EndsAsTruncation(gym.Wrapper):
+    """Reports the step that enters a terminal state as a truncation, not a termination, so
+    a loop bootstraps from the terminal state's value, as a loop that forgets to zero the
+    discount at the end of an episode does."""
+
+    def step(self, action: Any) -> Any:
+        s, r, terminated, truncated, info = self.env.step(action)
+        return s, r, False, terminated or truncated, info
+
+
+def bootstraps_from_terminal(loop: Callable[..., Any]) -> Callable[..., Any]:
+    """BUG: the loop's target on the last step of an episode is R + gamma V(S_T) (or
+    R + gamma max_a Q(S_T, a)), not R: it reads the never-updated value of the terminal state."""
+
+    def wrong(env: Any, *args: Any, **kwargs: Any) -> Any:
+        return loop(_EndsAsTruncation(env), *args, **kwargs)
+
+    return wrong
+
+
+def mc_every_visit_always(env: Any, policy: Any, n_episodes: int, rng: Any, **kw: Any) -> PredictionResult:
+    """BUG: first_visit is ignored: every visit of a state is averaged, also when first-visit
+    Monte Carlo is asked for."""
+    kw["first_visit"] = False
+    return ref.mc_prediction(env, policy, n_episodes, rng, **kw)
+
+
+def mc_first_visit_always(env: Any, policy: Any, n_episodes: int, rng: Any, **kw: Any) -> PredictionResult:
+    """BUG: first_visit is ignored: only first visits are averaged, also for every-visit MC."""
+    kw["first_visit"] = True
+    return ref.mc_prediction(env, policy, n_episodes, rng, **kw)
+
+
+def mc_undiscounted(env: Any, policy: Any, n_episodes: int, rng: Any, **kw: Any) -> PredictionResult:
+    """BUG: the returns sum the rewards, G_t = R_{t+1} + G_{t+1}, whatever gamma is."""
+    kw["gamma"] = 1.0
+    return ref.mc_prediction(env, policy, n_episodes, rng, **kw)
+
+
+def with_patched(loop: Callable[..., Any], name: str, replacement: Callable[..., Any]) -> Callable[..., Any]:
+    """The reference loop with the function ``name`` it calls replaced (in reference.learning)."""
+
+    def wrong(*args: Any, **kwargs: Any) -> Any:
+        with mock.patch.object(loops, name, replacement):
+            return loop(*args, **kwargs)
+
+    return wrong
+
+
+def trace_without_lambda(e_tm1: Any, index: Any, discount_t: Any, lambda_: Any) -> np.ndarray:
+    """BUG: e <- gamma e + 1{s = S_t}, lambda dropped from the decay."""
+    return ref.accumulating_trace(e_tm1, index, discount_t, 1.0)
+
+
+#: BUG: td_lambda_prediction(trace="accumulating") replaces its traces.
+td_lambda_replaces = with_patched(ref.td_lambda_prediction, "accumulating_trace", ref.replacing_trace)
+#: BUG: td_lambda_prediction(trace="replacing") accumulates its traces.
+td_lambda_accumulates = with_patched(ref.td_lambda_prediction, "replacing_trace", ref.accumulating_trace)
+#: BUG: the eligibility trace decays by gamma alone, lambda dropped.
+td_lambda_without_lambda = with_patched(ref.td_lambda_prediction, "accumulating_trace", trace_without_lambda)
+
+
+def lambda_return_always_sequential(*args: Any, **kw: Any) -> PredictionResult:
+    """BUG: sequential=False is ignored: the updates are applied one after the other, each
+    with the current V(S_t), instead of summed with the start-of-episode values."""
+    kw["sequential"] = True
+    return ref.lambda_return_prediction(*args, **kw)
+
+
+def double_q_one_table_td_error(
+    q_tm1: Any, a_tm1: Any, r_t: Any, discount_t: Any, q_t_value: Any, q_t_selector: Any
+) -> np.ndarray:
+    """BUG: the table being updated both selects and values the bootstrap action."""
+    return ref.q_learning_td_error(q_tm1, a_tm1, r_t, discount_t, q_t_selector)
+
+
+#: BUG: Double Q-learning with one table for both selection and evaluation (each table runs
+#: Q-learning on its half of the transitions, and keeps the maximization bias).
+double_q_one_table = with_patched(
+    ref.double_q_learning, "double_q_learning_td_error", double_q_one_table_td_error
+)
+
+
 # ---------------------------------------------------------------- estimators
 def max_estimate_mean(q_hat: Any) -> np.ndarray:
     """BUG: the average over actions instead of the maximum."""
@@ -146,7 +233,68 @@ MUTANTS = [
         {"expected_sarsa_target": expected_sarsa_uniform},
     ),
     ("td0-converges", "missing discount", {"td0_prediction": td0_without_discount}),
+    (
+        "td0-converges",
+        "bootstraps from the terminal state",
+        {"td0_prediction": bootstraps_from_terminal(ref.td0_prediction)},
+    ),
+    ("mc-sample-average", "every-visit in place of first-visit", {"mc_prediction": mc_every_visit_always}),
+    ("mc-sample-average", "first-visit in place of every-visit", {"mc_prediction": mc_first_visit_always}),
+    ("mc-sample-average", "undiscounted returns", {"mc_prediction": mc_undiscounted}),
+    ("mc-converges", "undiscounted returns", {"mc_prediction": mc_undiscounted}),
+    (
+        "offline-td-lambda-loop",
+        "lambda dropped from the trace",
+        {"td_lambda_prediction": td_lambda_without_lambda},
+    ),
+    (
+        "offline-td-lambda-loop",
+        "replacing traces that accumulate",
+        {"td_lambda_prediction": td_lambda_replaces},
+    ),
+    (
+        "offline-td-lambda-loop",
+        "bootstraps from the terminal state",
+        {"td_lambda_prediction": bootstraps_from_terminal(ref.td_lambda_prediction)},
+    ),
+    (
+        "lambda-return-loop",
+        "summed form made sequential",
+        {"lambda_return_prediction": lambda_return_always_sequential},
+    ),
+    (
+        "lambda-return-loop",
+        "bootstraps from the terminal state",
+        {"lambda_return_prediction": bootstraps_from_terminal(ref.lambda_return_prediction)},
+    ),
+    (
+        "td-one-is-monte-carlo",
+        "replacing traces that accumulate",
+        {"td_lambda_prediction": td_lambda_accumulates},
+    ),
+    (
+        "td-one-is-monte-carlo",
+        "accumulating traces that replace",
+        {"td_lambda_prediction": td_lambda_replaces},
+    ),
     ("q-learning-converges", "max over the current state", {"q_learning": q_learning_max_over_current_state}),
+    (
+        "q-learning-converges",
+        "bootstraps from the terminal state",
+        {"q_learning": bootstraps_from_terminal(ref.q_learning)},
+    ),
+    ("sarsa-converges", "bootstraps from the terminal state", {"sarsa": bootstraps_from_terminal(ref.sarsa)}),
+    ("double-q-two-estimators", "one table selects and evaluates", {"double_q_learning": double_q_one_table}),
+    (
+        "double-q-two-estimators",
+        "bootstraps from the terminal state",
+        {"double_q_learning": bootstraps_from_terminal(ref.double_q_learning)},
+    ),
+    (
+        "double-q-learning-converges",
+        "bootstraps from the terminal state",
+        {"double_q_learning": bootstraps_from_terminal(ref.double_q_learning)},
+    ),
     ("max-of-two-normals", "mean instead of max", {"max_estimate": max_estimate_mean}),
     (
         "maximization-bias",
@@ -159,6 +307,8 @@ MUTANTS = [
 EXAMPLE_KEYS = {
     "r_t", "discount_t", "v_t", "lambda_", "n", "states", "V", "alpha",
     "mdp", "policy", "Q", "seed", "epsilon", "mu", "tie",
+    "stop", "r_next", "r_stop", "labels", "gamma", "V0", "first_visit", "n_episodes",
+    "split", "eighths", "Q0", "epsilon_scale", "epsilon_offset", "sigma",
 }  # fmt: skip
 
 

@@ -1,19 +1,23 @@
-"""Theorems of model-free tabular learning: returns, TD errors, traces, convergence, and the
+"""Theorems of model-free tabular learning: returns, TD errors, traces, the learning loops
+(TD(0), Monte Carlo, TD(lambda), Q-learning, SARSA, Double Q-learning), and the
 maximization bias.
 
 Every check raises TheoremViolation when its statement is false for ``impl``;
 ``tests/test_learning_checks_can_fail.py`` shows each one catching a plausible bug. The
-statistical checks (``td0-converges``, ``q-learning-converges``, ``max-of-two-normals``,
+checks of whole loops judge only what the loop returns (so that the grader can run it in
+another process): their environments are built so that the result names the episodes the
+loop experienced (see "whole algorithms" below). The statistical checks (``td0-converges``,
+``mc-converges``, ``q-learning-converges``, ``sarsa-converges``, ``max-of-two-normals``,
 ``maximization-bias``) draw their randomness from a seed that is part of the example, so a
 report is reproducible, and each states the probability, at most ``DELTA`` per example, with
-which it could fail a correct implementation.
+which it could fail a correct implementation, whatever order that implementation draws its
+random numbers in.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import sympy
 from hypothesis import strategies as st
@@ -27,7 +31,14 @@ from . import symbolic_learning
 from ._judging import call, fmt, matrix, vector
 from .registry import TheoremViolation, theorem
 
-__all__ = ["DELTA", "td0_error_bound", "q_learning_error_bound"]
+__all__ = [
+    "DELTA",
+    "td0_error_bound",
+    "mc_error_bound",
+    "q_learning_error_bound",
+    "sarsa_error_bound",
+    "double_q_error_bound",
+]
 
 SB = "Sutton & Barto (2018)"
 NOTES = "CS229 lecture notes (TD learning and Q-learning)"
@@ -346,217 +357,909 @@ def check_td_targets(ex: dict[str, Any], impl: Any) -> None:
         raise TheoremViolation(f"the SARSA target has mean {fmt(mean)}, but T^pi Q = {fmt(expected)}")
 
 
-# ---------------------------------------------------------------------------- convergence
-class _Recorder(gym.Wrapper):
-    """Passes everything through, and records each transition (s, a, r, s', terminated)."""
+# ---------------------------------------------------------------------------- whole algorithms
+# The loops of reference/learning.py are judged through what they return, never through a
+# wrapper around the environment, so that the same check grades a function that runs in
+# another process (the grader's sandbox, which receives a plain TabularEnv and sends back
+# only the result). The environments are built so that the result says what happened:
+#
+# - on a *ladder* (prediction), the length of an episode alone determines its states and
+#   rewards (the episode climbs one step at a time and the top step loops);
+# - on a *chain* (control), the rewards carry tags in their low-order bits (multiples of
+#   2^-13 below the coarse rewards, multiples of 1/8), so the sum of an episode's rewards,
+#   which is exact in floating point, determines its actions and its terminal state.
+#
+# So a check knows exactly the episodes the implementation experienced, whatever order it
+# drew its random numbers in, and judges its estimate on those episodes: by an exact
+# identity, or by an error bound computed from them.
 
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self.transitions: list[tuple[int, int, float, int, bool]] = []
-        self._s = -1
-
-    def reset(self, **kwargs: Any) -> Any:
-        s, info = self.env.reset(**kwargs)
-        self._s = int(s)
-        return s, info
-
-    def step(self, action: Any) -> Any:
-        s_next, r, terminated, truncated, info = self.env.step(action)
-        self.transitions.append((self._s, int(action), float(r), int(s_next), bool(terminated)))
-        self._s = int(s_next)
-        return s_next, r, terminated, truncated, info
+#: Episodes run by the convergence checks (about 2 steps each).
+CONVERGENCE_EPISODES = 300
+#: The smallest probability with which a step of a ladder ends the episode.
+LADDER_STOP = 0.3125
+#: A chain's rewards are multiples of TAG (2^-13): coarse multiples of 1/8 plus a tag below 1/8.
+TAG = 2.0**-13
+_TAGS_PER_EIGHTH = 1024
 
 
-def _radius(value_range: float, n: int, entries: int) -> float:
-    """Anytime Hoeffding-Azuma radius: P(exists n: |mean of n differences| > radius) <= DELTA / entries,
+def _field(res: Any, field: str, what: str) -> Any:
+    try:
+        return getattr(res, field)
+    except AttributeError:
+        raise TheoremViolation(f"{what} has no field {field!r}: it must return the result type") from None
+
+
+def _lengths(res: Any, n: int, what: str) -> np.ndarray:
+    arr = vector(_field(res, "episode_lengths", what), n, f"{what}.episode_lengths")
+    if np.any(arr != np.round(arr)) or np.any(arr < 1) or np.any(arr > 100_000):
+        raise TheoremViolation(f"{what}.episode_lengths must be numbers of steps, got {fmt(arr)}")
+    return arr.astype(np.int64)
+
+
+def _policy_values(env: TabularEnv, pi: np.ndarray, gamma: float) -> np.ndarray:
+    """V^pi by a direct dense solve of (I - gamma P_pi) V = r_pi on the nonterminal states."""
+    P, R, terminal = env.P, env.R_sas, env.terminal
+    P_pi = np.einsum("sa,sat->st", pi, P)
+    r_pi = np.einsum("sa,sat,sat->s", pi, P, R)
+    idx = np.flatnonzero(~terminal)
+    V = np.zeros(terminal.size)
+    V[idx] = np.linalg.solve(np.eye(idx.size) - gamma * P_pi[np.ix_(idx, idx)], r_pi[idx])
+    return V
+
+
+def _optimal_q(env: TabularEnv, gamma: float) -> np.ndarray:
+    """Q* by value iteration, written out: Q = sum_s' P (R + gamma V), V = max_a Q, V = 0 at
+    terminal states, until nothing changes (exactly so after K sweeps on a chain of K steps)."""
+    P, R, terminal = env.P, env.R_sas, env.terminal
+    V = np.zeros(terminal.size)
+    for _ in range(100_000):
+        Q = np.einsum("sat,sat->sa", P, R + gamma * V[None, None, :])
+        V_new = np.where(terminal, 0.0, Q.max(axis=1))
+        if np.max(np.abs(V_new - V)) <= 1e-15 * (1.0 + _sup(V)):
+            break
+        V = V_new
+    return np.where(terminal[:, None], 0.0, Q)
+
+
+def _policy_rows(policy: Any, S: int, A: int) -> np.ndarray:
+    arr = np.asarray(policy)
+    if arr.shape == (S,):
+        pi = np.zeros((S, A))
+        pi[np.arange(S), arr.astype(np.int64)] = 1.0
+        return pi
+    return np.asarray(arr, dtype=float)
+
+
+def _td_spread(env: TabularEnv, pi: np.ndarray, V: np.ndarray, gamma: float) -> np.ndarray:
+    """The width of the range of the TD(0) target R + gamma V(S') at each state under pi."""
+    reach = (pi[:, :, None] * env.P) > 0
+    outcome = env.R_sas + gamma * V[None, None, :]
+    return np.array([np.ptp(outcome[s][reach[s]]) if reach[s].any() else 0.0 for s in range(V.size)])
+
+
+def _value_cap(rewards: np.ndarray, initial: np.ndarray, gamma: float) -> float:
+    """A bound on every estimate a 1/N-averaging loop ever holds: its targets R + gamma X
+    stay within M = max(max |initial|, R_max / (1 - gamma)) when X does (infinite at gamma = 1)."""
+    if gamma >= 1.0:
+        return float("inf")
+    return max(_sup(initial), _sup(rewards) / (1.0 - gamma))
+
+
+def _radius(value_range: float, n: int, entries: int, delta: float = DELTA) -> float:
+    """Anytime Hoeffding-Azuma radius: P(exists n: |mean of n differences| > radius) <= delta / entries,
     for martingale differences with conditional range ``value_range``, union over n with
     weights 1 / (n (n + 1))."""
-    return value_range * float(np.sqrt(np.log(2.0 * entries * n * (n + 1) / DELTA) / (2.0 * n)))
+    return value_range * float(np.sqrt(np.log(2.0 * entries * n * (n + 1) / delta) / (2.0 * n)))
+
+
+Transition = tuple[int, int, float, int, bool]
 
 
 def td0_error_bound(
-    mdp: ref.TabularMDP, policy: np.ndarray, transitions: list[tuple[int, int, float, int, bool]]
+    env: TabularEnv, policy: Any, transitions: list[Transition], V0: Any = None
 ) -> np.ndarray:
     """B(s) with P(|V(s) - V^pi(s)| <= B(s) for all s) >= 1 - DELTA after TD(0) with step size
-    1/N(s) from V = 0 has made the recorded ``transitions``.
+    1/N(s) from ``V0`` (default 0) has made the ``transitions`` (s, a, r, s', terminated) in
+    ``env`` under ``policy``.
 
-    With 1/N(s) step sizes, V(s) after n visits is the average of its n targets
-    r_i + gamma V_{t_i}(s'_i), so V(s) - V^pi(s) = mean_i X_i + gamma mean_i (V_{t_i}(s'_i) -
-    V^pi(s'_i)), where X_i = r_i + gamma V^pi(s'_i) - V^pi(s) are martingale differences with
-    range at most the spread of r + gamma V^pi(s') over the outcomes of s. On the event
-    (probability >= 1 - DELTA) that every running mean of the X_i stays within its anytime
-    Hoeffding radius, induction over the recorded transitions gives |error| <= B.
+    With 1/N(s) step sizes the first update replaces V0(s), and V(s) after n visits is the
+    average of its n targets r_i + gamma V_{t_i}(s'_i) (0 for s'_i terminal), so
+    V(s) - V^pi(s) = mean_i X_i + gamma mean_i (V_{t_i}(s'_i) - V^pi(s'_i)), where
+    X_i = r_i + gamma V^pi(s'_i) - V^pi(s) are martingale differences with range at most the
+    spread of r + gamma V^pi(s') over the outcomes of s. On the event (probability >= 1 - DELTA)
+    that every running mean of the X_i stays within its anytime Hoeffding radius, induction
+    over the transitions gives |error| <= B, starting from B = |V0 - V^pi|.
     """
-    S = mdp.n_states
-    terminal = mdp.absorbing_states()
-    V_pi = ref.policy_evaluation(mdp, policy)
-    pi = ref.policy_matrix(mdp, policy)
-    P = mdp.dense_P()
-    outcome = mdp.R[:, :, None] + mdp.gamma * V_pi[None, None, :]
-    reach = (pi[:, :, None] * P) > 0
-    spread = np.array([np.ptp(outcome[s][reach[s]]) if reach[s].any() else 0.0 for s in range(S)])
-    r_max = _sup(mdp.R)
-    cap = 2 * r_max / (1 - mdp.gamma)
+    S, A = env.P.shape[:2]
+    terminal, g = env.terminal, float(env.gamma)
+    pi = _policy_rows(policy, S, A)
+    V_pi = _policy_values(env, pi, g)
+    V0 = np.zeros(S) if V0 is None else np.asarray(V0, dtype=float)
+    spread = _td_spread(env, pi, V_pi, g)
+    reach = (pi[:, :, None] * env.P > 0) & ~terminal[:, None, None]
+    cap = _value_cap(env.R_sas[reach], V0[~terminal], g) + np.abs(V_pi)
     entries = max(int((~terminal).sum()), 1)
-    B = np.where(terminal, 0.0, np.abs(V_pi))
+    B = np.where(terminal, 0.0, np.abs(V0 - V_pi))
     n, total = np.zeros(S, dtype=np.int64), np.zeros(S)
     for s, _, _, s_next, done in transitions:
         n[s] += 1
         total[s] += 0.0 if done else B[s_next]
-        B[s] = min(cap, _radius(spread[s], int(n[s]), entries) + mdp.gamma * total[s] / n[s])
+        B[s] = min(cap[s], _radius(spread[s], int(n[s]), entries) + g * total[s] / n[s])
     return B
 
 
-def q_learning_error_bound(
-    mdp: ref.TabularMDP,
-    transitions: list[tuple[int, int, float, int, bool]],
-    Q_star: np.ndarray | None = None,
+def mc_error_bound(
+    env: TabularEnv,
+    policy: Any,
+    episodes: list[tuple[np.ndarray, np.ndarray]],
+    first_visit: bool = True,
+    delta: float = DELTA,
 ) -> np.ndarray:
-    """B(s, a) with P(|Q(s, a) - Q*(s, a)| <= B(s, a) for all (s, a)) >= 1 - DELTA after
-    Q-learning with step size 1/N(s, a) from Q = 0 has made the recorded ``transitions``
-    (any behaviour policy). ``Q_star`` defaults to policy iteration's.
+    """B(s) with P(|V(s) - V^pi(s)| <= B(s) for every visited s) >= 1 - delta after Monte
+    Carlo prediction with step size 1/N(s) has seen the ``episodes`` (states S_0..S_T,
+    rewards R_1..R_T) of ``env`` under ``policy``; B = inf at states never visited.
 
-    As in :func:`td0_error_bound`, with X_i = r_i + gamma V*(s'_i) - Q*(s, a) and
+    V(s) is then the average of the returns G_t of its n updates (the first visit of each
+    episode, or every visit). By telescoping, sum_t (G_t - V^pi(s)) = sum_u c_u delta_u with
+    the TD errors delta_u = R_{u+1} + gamma V^pi(S_{u+1}) - V^pi(S_u) of V^pi, which given the
+    past have mean 0 and range at most w = max_s spread(s), and the weights
+    c_u = sum_{updated t <= u, same episode} gamma^(u-t), known before delta_u is drawn. The
+    self-normalized bound for martingales (Abbasi-Yadkori, Pal and Szepesvari 2011,
+    Theorem 1, scalar case with rho = 1 and (w/2)-sub-Gaussian increments, Hoeffding's lemma)
+    gives, for all times at once, |sum| <= (w/2) sqrt(2 (1 + sum c^2) log(sqrt(1 + sum c^2) / delta'))
+    with delta' = delta / (number of nonterminal states); B is that divided by n.
+    """
+    S, A = env.P.shape[:2]
+    terminal, g = env.terminal, float(env.gamma)
+    pi = _policy_rows(policy, S, A)
+    V_pi = _policy_values(env, pi, g)
+    w = float(np.max(_td_spread(env, pi, V_pi, g)[~terminal], initial=0.0))
+    sum_c2, count = np.zeros(S), np.zeros(S)
+    for states, rewards in episodes:
+        c, seen = np.zeros(S), np.zeros(S, dtype=bool)  # c_u for every state at once
+        for s in states[: len(rewards)]:
+            c *= g
+            if not (first_visit and seen[s]):
+                c[s] += 1.0
+                count[s] += 1.0
+            seen[s] = True
+            sum_c2 += c * c
+    entries = max(int((~terminal).sum()), 1)
+    v = 1.0 + sum_c2
+    radius = (w / 2.0) * np.sqrt(2.0 * v * np.log(np.sqrt(v) * entries / delta)) / np.maximum(count, 1.0)
+    return np.where(count > 0, radius, np.inf)
+
+
+def _control_bound(env: TabularEnv, transitions: list[Transition], Q0: Any, sarsa: bool) -> np.ndarray:
+    S, A = env.P.shape[:2]
+    terminal, g = env.terminal, float(env.gamma)
+    Q_star = _optimal_q(env, g)
+    V_star = Q_star.max(axis=1)
+    gap = V_star[:, None] - Q_star
+    outcome = env.R_sas + g * V_star[None, None, :]
+    spread = np.zeros((S, A))
+    for x in np.flatnonzero(~terminal):
+        for b in range(A):
+            spread[x, b] = np.ptp(outcome[x, b][env.P[x, b] > 0])
+    Q0 = np.zeros((S, A)) if Q0 is None else np.asarray(Q0, dtype=float)
+    reach = (env.P > 0) & ~terminal[:, None, None]
+    cap = _value_cap(env.R_sas[reach], Q0[~terminal], g) + np.abs(Q_star)
+    entries = max(int((~terminal).sum()) * A, 1)
+    B = np.where(terminal[:, None], 0.0, np.abs(Q0 - Q_star))
+    n, total = np.zeros((S, A), dtype=np.int64), np.zeros((S, A))
+    for i, (s, a, _, s_next, done) in enumerate(transitions):
+        n[s, a] += 1
+        if not done and sarsa:
+            s2, a2 = transitions[i + 1][:2]
+            if s2 != s_next:
+                raise ValueError("SARSA's transitions must be consecutive: the next one starts in s'")
+            total[s, a] += B[s2, a2] + gap[s2, a2]
+        elif not done:
+            total[s, a] += B[s_next].max()
+        B[s, a] = min(cap[s, a], _radius(spread[s, a], int(n[s, a]), entries) + g * total[s, a] / n[s, a])
+    return B
+
+
+def double_q_error_bound(env: TabularEnv, transitions: list[Transition], Q0: Any = None) -> np.ndarray:
+    """B(s, a) with P(|Q(s, a) - Q*(s, a)| <= B(s, a) for all (s, a)) >= 1 - DELTA after Double
+    Q-learning with step sizes 1/N_i(s, a) (each table counts its own updates) from ``Q0``
+    has made the ``transitions`` in ``env``; Q = (Q_1 + Q_2) / 2.
+
+    Which table each step updated is not known, only that a fair coin chose it. So (event 1,
+    probability >= 1 - DELTA / 2, Hoeffding with a union over n and the entries) after n
+    visits of (s, a) each table has made at least l(n) = n/2 - sqrt(n log(2 E n (n+1) / delta) / 2)
+    of the updates; and (event 2, as in :func:`td0_error_bound`, for each table) the running
+    means of its X_i = r_i + gamma V*(s'_i) - Q*(s, a) stay within the anytime radius. A
+    table's update of (s, a) bootstraps from Q_o(s', b) with b = argmax Q_i(s', .), whose
+    error from V*(s') is at most D(s', b) + gap(s', b) <= 2 max_b D(s', b) + D(s', a*) when both
+    tables are within D of Q* at s' (a* optimal). So with c_j that bound at the j-th visit,
+    both tables stay within D(s, a) = radius(l(n)) + gamma (the mean of the l(n) largest c_j)
+    (a table's m >= l(n) updates average at most that), by induction over the transitions.
+    """
+    S, A = env.P.shape[:2]
+    terminal, g = env.terminal, float(env.gamma)
+    Q_star = _optimal_q(env, g)
+    best = Q_star.argmax(axis=1)
+    outcome = env.R_sas + g * Q_star.max(axis=1)[None, None, :]
+    spread = np.zeros((S, A))
+    for x in np.flatnonzero(~terminal):
+        for b in range(A):
+            spread[x, b] = np.ptp(outcome[x, b][env.P[x, b] > 0])
+    Q0 = np.zeros((S, A)) if Q0 is None else np.asarray(Q0, dtype=float)
+    reach = (env.P > 0) & ~terminal[:, None, None]
+    cap = _value_cap(env.R_sas[reach], Q0[~terminal], g) + np.abs(Q_star)
+    entries = max(int((~terminal).sum()) * A, 1)
+    D = np.where(terminal[:, None], 0.0, np.abs(Q0 - Q_star))
+    c: dict[tuple[int, int], list[float]] = {}
+    for s, a, _, s_next, done in transitions:
+        history = c.setdefault((s, a), [])
+        history.append(0.0 if done else 2.0 * float(D[s_next].max()) + float(D[s_next, best[s_next]]))
+        n = len(history)
+        low = int(np.ceil(n / 2 - np.sqrt(n * np.log(4.0 * entries * n * (n + 1) / DELTA) / 2)))
+        if low < 1:
+            D[s, a] = cap[s, a]
+            continue
+        top = np.partition(np.asarray(history), n - low)[n - low :]  # the low largest c_j
+        D[s, a] = min(cap[s, a], _radius(spread[s, a], low, 2 * entries, DELTA / 2) + g * float(top.mean()))
+    return D
+
+
+def q_learning_error_bound(env: TabularEnv, transitions: list[Transition], Q0: Any = None) -> np.ndarray:
+    """B(s, a) with P(|Q(s, a) - Q*(s, a)| <= B(s, a) for all (s, a)) >= 1 - DELTA after
+    Q-learning with step size 1/N(s, a) from ``Q0`` (default 0) has made the ``transitions``
+    in ``env`` (any behaviour policy). Q* is value iteration's, written out.
+
+    As in :func:`td0_error_bound`, with X_i = r_i + gamma V*(s'_i) - Q*(s, a), whose range is
+    the spread of r + gamma V*(s') over the outcomes of (s, a), and
     |max_a' Q_t(s', a') - V*(s')| <= max_a' |Q_t(s', a') - Q*(s', a')|.
     """
-    S, A = mdp.n_states, mdp.n_actions
-    terminal = mdp.absorbing_states()
-    if Q_star is None:
-        Q_star = ref.policy_iteration(mdp).Q
-    V_star = Q_star.max(axis=1)
-    P = mdp.dense_P()
-    spread = np.zeros((S, A))
-    for s in range(S):
-        for a in range(A):
-            spread[s, a] = mdp.gamma * np.ptp(V_star[P[s, a] > 0])
-    cap = 2 * _sup(mdp.R) / (1 - mdp.gamma)
-    entries = max(int((~terminal).sum()) * A, 1)
-    B = np.where(terminal[:, None], 0.0, np.abs(Q_star))
-    n, total = np.zeros((S, A), dtype=np.int64), np.zeros((S, A))
-    for s, a, _, s_next, done in transitions:
-        n[s, a] += 1
-        total[s, a] += 0.0 if done else B[s_next].max()
-        B[s, a] = min(cap, _radius(spread[s, a], int(n[s, a]), entries) + mdp.gamma * total[s, a] / n[s, a])
-    return B
+    return _control_bound(env, transitions, Q0, sarsa=False)
 
 
+def sarsa_error_bound(env: TabularEnv, transitions: list[Transition], Q0: Any = None) -> np.ndarray:
+    """B(s, a) with P(|Q(s, a) - Q*(s, a)| <= B(s, a) for all (s, a)) >= 1 - DELTA after SARSA
+    with step size 1/N(s, a) from ``Q0`` has made the consecutive ``transitions`` in ``env``.
+
+    As for Q-learning, except that SARSA's target bootstraps from Q_t(s', a') for the action
+    a' it takes next, and |Q_t(s', a') - V*(s')| <= |Q_t(s', a') - Q*(s', a')| + gap(s', a')
+    with the gap V*(s') - Q*(s', a') >= 0 of that action: the recursion adds the average gap
+    of the next actions, which tends to 0 under GLIE exploration (Singh et al. 2000).
+    """
+    return _control_bound(env, transitions, Q0, sarsa=True)
+
+
+# ---------------------------------------------------------------------------- ladders (prediction)
 @st.composite
-def _small_episodic_env(draw: Any) -> dict[str, Any]:
-    """A small random episodic MDP: 1-3 nonterminal states, one terminal state (the last),
-    termination probability at least 0.3125 from every (s, a), rewards R(s, a) in [-1, 1],
-    gamma in [0, 0.8], a uniform start over the nonterminal states, a policy, a seed."""
+def _ladder(draw: Any, gamma: st.SearchStrategy[float] | None = None) -> dict[str, Any]:
+    """A random ladder: K = 1..3 steps at the states ``labels[0..K-1]`` and a terminal state
+    ``labels[K]`` (random indices). Episodes start on step 0; from step i, action a ends the
+    episode with probability ``stop[i, a]`` >= 0.3125 and reward ``r_stop[i]``, and else
+    climbs to step i + 1 with reward ``r_next[i]`` (the top step, K - 1, stays where it is).
+    So an episode of length T visits steps 0, 1, ..., K-1, K-1, ..., and its length tells its
+    states and rewards. Also a stochastic policy, gamma, initial values ``V0`` (at least 1 in
+    magnitude at the terminal state, where no correct loop ever reads them) and a seed."""
     K = draw(st.integers(1, 3))
     A = draw(st.integers(1, 3))
     S = K + 1
-    P = draw(sts.transition_rows(S, A))
-    stop = draw(hnp.arrays(np.float64, (S, A), elements=st.floats(0.3125, 1.0, width=32)))
-    P = (1.0 - stop)[:, :, None] * P
-    P[:, :, S - 1] += stop
-    P[S - 1] = 0.0
-    P[S - 1, :, S - 1] = 1.0
-    R = draw(hnp.arrays(np.float64, (S, A), elements=st.floats(-1.0, 1.0, width=32)))
-    R[S - 1] = 0.0
-    gamma = draw(st.floats(0.0, 0.8))
-    mdp = ref.TabularMDP(P, R, gamma)
-    return {"mdp": mdp, "policy": draw(sts.stochastic_policies(mdp)), "seed": draw(st.integers(0, 2**32 - 1))}
+    W = draw(hnp.arrays(np.float64, (S, A), elements=st.floats(0.0, 1.0, width=32)))
+    W[np.arange(S), draw(hnp.arrays(np.int64, (S,), elements=st.integers(0, A - 1)))] += 1.0
+    labels = np.array(draw(st.permutations(range(S))), dtype=np.int64)
+    V0 = draw(hnp.arrays(np.float64, (S,), elements=st.floats(-2.0, 2.0, width=32)))
+    V0[labels[K]] = draw(st.sampled_from([-1.0, 1.0])) * draw(st.floats(1.0, 10.0, width=32))
+    return {
+        "stop": draw(hnp.arrays(np.float64, (K, A), elements=st.floats(LADDER_STOP, 1.0, width=32))),
+        "r_next": draw(hnp.arrays(np.float64, (K,), elements=st.floats(-1.0, 1.0, width=32))),
+        "r_stop": draw(hnp.arrays(np.float64, (K,), elements=st.floats(-1.0, 1.0, width=32))),
+        "labels": labels,
+        "policy": W / W.sum(axis=1, keepdims=True),
+        "gamma": draw(st.floats(0.0, 0.9) if gamma is None else gamma),
+        "V0": V0,
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
 
 
-def _env_of(mdp: ref.TabularMDP) -> TabularEnv:
-    S = mdp.n_states
-    terminal = mdp.absorbing_states()
-    initial = np.where(terminal, 0.0, 1.0)
-    R_sas = np.broadcast_to(mdp.R[:, :, None], (S, mdp.n_actions, S)).copy()
-    return TabularEnv(mdp.P, R_sas, initial / initial.sum(), terminal, mdp.gamma)
+def _ladder_env(ex: dict[str, Any], gamma: float | None = None) -> TabularEnv:
+    stop, labels = ex["stop"], ex["labels"]
+    K, A = stop.shape
+    S, end = K + 1, int(labels[K])
+    P, R = np.zeros((S, A, S)), np.zeros((S, A, S))
+    for i in range(K):
+        s, up = int(labels[i]), int(labels[min(i + 1, K - 1)])
+        P[s, :, up] += 1.0 - stop[i]
+        P[s, :, end] += stop[i]
+        R[s, :, up] = ex["r_next"][i]
+        R[s, :, end] = ex["r_stop"][i]
+    P[end, :, end] = 1.0
+    terminal = np.zeros(S, dtype=bool)
+    terminal[end] = True
+    initial = np.zeros(S)
+    initial[labels[0]] = 1.0
+    return TabularEnv(P, R, initial, terminal, ex["gamma"] if gamma is None else gamma)
 
 
-#: Episodes run by the convergence checks (about 2.3 steps each).
-CONVERGENCE_EPISODES = 300
+def _ladder_episodes(ex: dict[str, Any], res: Any, n: int, what: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The episodes (states S_0..S_T, rewards R_1..R_T) that ``res`` reports, read off its
+    episode lengths; checked against its episode returns."""
+    lengths = _lengths(res, n, what)
+    returns = vector(_field(res, "episode_returns", what), n, f"{what}.episode_returns")
+    stop, labels = ex["stop"], ex["labels"]
+    K = stop.shape[0]
+    climbs = (ex["policy"][labels[:K]] * (1.0 - stop)).sum(axis=1) > 0
+    episodes = []
+    for k, T in enumerate(lengths):
+        step = np.minimum(np.arange(T + 1), K - 1)
+        if not np.all(climbs[step[: T - 1]]):
+            raise TheoremViolation(
+                f"{what}.episode_lengths[{k}] = {T}, but no episode of this MDP under the policy lasts "
+                f"{T} steps (step {int(step[np.argmin(climbs[step[: T - 1]])])} never continues)"
+            )
+        states = labels[step].copy()
+        states[T] = labels[K]
+        rewards = ex["r_next"][step[:T]].copy()
+        rewards[T - 1] = ex["r_stop"][step[T - 1]]
+        if abs(returns[k] - rewards.sum()) > 1e-9 * (1.0 + T):
+            raise TheoremViolation(
+                f"episode {k} lasted {T} steps, so its rewards sum to {rewards.sum():.9g}, but "
+                f"{what}.episode_returns[{k}] = {returns[k]:.9g}"
+            )
+        episodes.append((states, rewards))
+    return episodes
+
+
+def _history(res: Any, n: int, S: int, what: str) -> np.ndarray:
+    H = matrix(_field(res, "history", what), (n + 1, S), f"{what}.history")
+    V = vector(_field(res, "V", what), S, f"{what}.V")
+    if not _close(H[-1], V, _sup(V)):
+        raise TheoremViolation(f"{what}.V = {fmt(V)} is not its last history row {fmt(H[-1])}")
+    return H
+
+
+def _returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """G_t = R_{t+1} + gamma G_{t+1}, G_T = 0: the returns of a terminated episode."""
+    G, g = np.zeros(rewards.size), 0.0
+    for t in range(rewards.size - 1, -1, -1):
+        g = rewards[t] + gamma * g
+        G[t] = g
+    return G
 
 
 @theorem(
     id="td0-converges",
     title="TD(0) with Robbins-Monro step sizes converges to the true values",
     statement=r"""
-On small random episodic MDPs, TD(0) run from $V = 0$ with step sizes $\alpha = 1/N(s)$
+On small random episodic MDPs (ladders of 1-3 states whose top state loops, where each step
+ends the episode with probability at least 0.3125), TD(0) run from arbitrary initial values
+$V_0$ (arbitrary at the terminal state too: its value enters no target, since
+$\gamma_t = 0$ on the step that ends the episode) with step sizes $\alpha = 1/N(s)$
 ($\sum_n \alpha_n = \infty$, $\sum_n \alpha_n^2 < \infty$) ends, with probability at least
 $1 - 10^{-9}$, within the error bound $B(s)$ of `td0_error_bound` of $V^\pi$ at every state:
 $|V(s) - V^\pi(s)| \le B(s)$, where $B(s) = O\big(\sqrt{\log N(s) / N(s)}\big)$ shrinks to $0$
-as the visits grow, so $V \to V^\pi$. The check runs 300 episodes.
+as the visits grow, so $V \to V^\pi$. $V^\pi$ is the direct solve of
+$(I - \gamma P_\pi) V = r_\pi$; $B$ is computed from the episodes the run reports (on a ladder,
+an episode's length determines its states and rewards). The check runs 300 episodes.
 """,
     source=f"{SB}, section 6.1 and equation (2.7); Sutton (1988); Dayan (1992); "
     "the bound: Hoeffding (1963) and Azuma (1967), anytime by a union over n",
     uses=("td0_prediction",),
-    strategy=_small_episodic_env(),
+    strategy=_ladder(),
     chapter="td-prediction",
 )
 def check_td0_converges(ex: dict[str, Any], impl: Any) -> None:
-    mdp, pi = ex["mdp"], ex["policy"]
-    env = _Recorder(_env_of(mdp))
-    rng = np.random.default_rng(ex["seed"])
-    alpha = ref.inverse_schedule()
+    env = _ladder_env(ex)
+    S, n, pi = env.P.shape[0], CONVERGENCE_EPISODES, ex["policy"]
     res = call(
-        impl, "td0_prediction", env, pi.copy(), CONVERGENCE_EPISODES, rng, alpha=alpha, gamma=mdp.gamma
+        impl,
+        "td0_prediction",
+        env,
+        pi.copy(),
+        n,
+        np.random.default_rng(ex["seed"]),
+        alpha=ref.inverse_schedule(),
+        gamma=ex["gamma"],
+        V0=ex["V0"].copy(),
     )
-    V = vector(res.V, mdp.n_states, "td0_prediction(...).V")
-    B = td0_error_bound(mdp, pi, env.transitions)
-    err = np.abs(V - ref.policy_evaluation(mdp, pi))
+    V = vector(_field(res, "V", "td0_prediction(...)"), S, "td0_prediction(...).V")
+    episodes = _ladder_episodes(ex, res, n, "td0_prediction(...)")
+    transitions = [
+        (int(states[t]), -1, float(rewards[t]), int(states[t + 1]), t == rewards.size - 1)
+        for states, rewards in episodes
+        for t in range(rewards.size)
+    ]
+    B = td0_error_bound(env, pi, transitions, ex["V0"])
+    err = np.where(env.terminal, 0.0, np.abs(V - _policy_values(env, pi, ex["gamma"])))
     bad = np.flatnonzero(err > B + 1e-9)
     if bad.size:
         s = int(bad[0])
         raise TheoremViolation(
-            f"after {CONVERGENCE_EPISODES} episodes V = {fmt(V)}: |V({s}) - V^pi({s})| = {err[s]:.4g} "
-            f"exceeds the bound {B[s]:.4g} (false-failure probability <= {DELTA})"
+            f"after {n} episodes V = {fmt(V)}: |V({s}) - V^pi({s})| = {err[s]:.4g} exceeds the bound "
+            f"{B[s]:.4g} (false-failure probability <= {DELTA})"
         )
 
 
+#: Episodes of the exact checks.
+EXACT_EPISODES = 20
+
+
+@theorem(
+    id="mc-sample-average",
+    title="Monte Carlo prediction with step size 1/N averages the first-visit or every-visit returns",
+    statement=r"""
+With step sizes $\alpha = 1/N(s)$, first-visit Monte Carlo prediction holds, after each
+episode $k$, $V_k(s) = \frac{1}{n}\sum_{j=1}^{n} G^{(j)}$, the average of the returns
+$G_t = R_{t+1} + \gamma G_{t+1}$ that followed the *first* visit to $s$ in each of the $n$
+episodes so far that visited $s$ ($V_k(s) = V_0(s)$ while $n = 0$); every-visit Monte Carlo
+holds the average of the returns after *every* visit. The check reads the episodes off the
+result (on a ladder, whose top state loops, an episode's length determines it) and computes
+both averages itself, after every episode.
+""",
+    source=f"{SB}, section 5.1 (first-visit and every-visit MC) and equation (2.3); "
+    "Singh and Sutton (1996), section 2",
+    uses=("mc_prediction",),
+    strategy=_ladder(gamma=st.floats(0.0, 1.0)),
+    chapter="td-prediction",
+)
+def check_mc_sample_average(ex: dict[str, Any], impl: Any) -> None:
+    env = _ladder_env(ex)
+    S, n, g = env.P.shape[0], EXACT_EPISODES, ex["gamma"]
+    for first in (True, False):
+        what = f"mc_prediction(..., first_visit={first})"
+        res = call(
+            impl,
+            "mc_prediction",
+            env,
+            ex["policy"].copy(),
+            n,
+            np.random.default_rng([ex["seed"], int(first)]),
+            first_visit=first,
+            alpha=ref.inverse_schedule(),
+            gamma=g,
+            V0=ex["V0"].copy(),
+        )
+        H = _history(res, n, S, what)
+        total, count = np.zeros(S), np.zeros(S)
+        for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n, what)):
+            G = _returns(rewards, g)
+            for s in np.unique(states[:-1]):
+                visits = np.flatnonzero(states[:-1] == s)
+                chosen = visits[:1] if first else visits
+                total[s] += G[chosen].sum()
+                count[s] += chosen.size
+            expected = np.where(count > 0, total / np.maximum(count, 1.0), ex["V0"])
+            if not _close(H[k + 1], expected, _sup(expected) + _sup(ex["V0"])):
+                kind = "first-visit" if first else "every-visit"
+                raise TheoremViolation(
+                    f"after episode {k} (states {states.tolist()}, returns {fmt(G)}) {what} holds "
+                    f"V = {fmt(H[k + 1])}, but the averages of the {kind} returns are {fmt(expected)}"
+                )
+
+
 @st.composite
-def _small_episodic_env_q(draw: Any) -> dict[str, Any]:
-    ex = draw(_small_episodic_env())
-    ex["epsilon"] = draw(st.floats(0.5, 1.0))
+def _ladder_first_visit(draw: Any) -> dict[str, Any]:
+    ex = draw(_ladder())
+    ex["first_visit"] = draw(st.booleans())
     return ex
+
+
+@theorem(
+    id="mc-converges",
+    title="First-visit and every-visit Monte Carlo converge to the true values",
+    statement=r"""
+On the small random ladders of `td0-converges`, first-visit and every-visit Monte Carlo
+prediction with $\alpha = 1/N(s)$ end, with probability at least $1 - 10^{-9}$, within
+$B(s)$ of $V^\pi$ at every visited state, where $B$ (`mc_error_bound`) follows from writing
+$\sum_t (G_t - V^\pi(s))$ over the averaged visits as the martingale
+$\sum_u c_u \delta_u$ of the TD errors $\delta_u = R_{u+1} + \gamma V^\pi(S_{u+1}) - V^\pi(S_u)$
+of $V^\pi$ with predictable weights $c_u = \sum_{t \le u} \gamma^{u-t}$, and from the
+self-normalized martingale bound; $B = O\big(\sqrt{\log n / n}\big)$ after $n$ averaged returns.
+$V^\pi$ is the direct solve of $(I - \gamma P_\pi) V = r_\pi$. The check runs 300 episodes of
+one of the two, drawn with the example.
+""",
+    source=f"{SB}, section 5.1; Singh and Sutton (1996) (every-visit MC is consistent); "
+    "Abbasi-Yadkori, Pal and Szepesvari (2011), Theorem 1",
+    uses=("mc_prediction",),
+    strategy=_ladder_first_visit(),
+    chapter="td-prediction",
+)
+def check_mc_converges(ex: dict[str, Any], impl: Any) -> None:
+    env = _ladder_env(ex)
+    S, n, pi, first = env.P.shape[0], CONVERGENCE_EPISODES, ex["policy"], ex["first_visit"]
+    what = f"mc_prediction(..., first_visit={first})"
+    res = call(
+        impl,
+        "mc_prediction",
+        env,
+        pi.copy(),
+        n,
+        np.random.default_rng(ex["seed"]),
+        first_visit=first,
+        alpha=ref.inverse_schedule(),
+        gamma=ex["gamma"],
+        V0=ex["V0"].copy(),
+    )
+    V = vector(_field(res, "V", what), S, f"{what}.V")
+    V_pi = _policy_values(env, pi, ex["gamma"])
+    B = mc_error_bound(env, pi, _ladder_episodes(ex, res, n, what), first)
+    err = np.abs(V - V_pi)
+    bad = np.flatnonzero(np.isfinite(B) & (err > B + 1e-9))
+    if bad.size:
+        s = int(bad[0])
+        raise TheoremViolation(
+            f"after {n} episodes {what} holds V = {fmt(V)}: |V({s}) - V^pi({s})| = {err[s]:.4g} "
+            f"exceeds the bound {B[s]:.4g} (V^pi = {fmt(V_pi)}; false-failure probability <= {DELTA})"
+        )
+
+
+def _lambda_return_step(
+    V: np.ndarray, states: np.ndarray, rewards: np.ndarray, gamma: float, lambda_: float, alpha: float
+) -> np.ndarray:
+    """V + alpha sum_t 1{S_t = s} (G^lambda_t - V(S_t)), the lambda-returns
+    G^lambda_t = R_{t+1} + gamma [(1 - lambda) V(S_{t+1}) + lambda G^lambda_{t+1}] computed
+    from V (the values at the start of the episode), with gamma_T = 0 on the last step."""
+    T = rewards.size
+    G = np.zeros(T)
+    for t in range(T - 1, -1, -1):
+        if t == T - 1:
+            G[t] = rewards[t]
+        else:
+            G[t] = rewards[t] + gamma * ((1.0 - lambda_) * V[states[t + 1]] + lambda_ * G[t + 1])
+    out = V.copy()
+    np.add.at(out, states[:-1], alpha * (G - V[states[:-1]]))
+    return out
+
+
+@st.composite
+def _ladder_lambda(draw: Any) -> dict[str, Any]:
+    ex = draw(_ladder(gamma=st.floats(0.0, 1.0)))
+    ex["lambda_"] = draw(st.floats(0.0, 1.0))
+    ex["alpha"] = draw(st.floats(0.01, 0.3))
+    ex["n_episodes"] = draw(st.integers(1, 10))
+    return ex
+
+
+def _check_lambda_return_updates(ex: dict[str, Any], impl: Any, name: str, options: dict[str, Any]) -> None:
+    """Run the loop ``name`` on the example's ladder and compare every episode's change of V
+    with the offline lambda-return update computed from the result's own values before it."""
+    env = _ladder_env(ex)
+    S, n, g, lam, alpha = env.P.shape[0], ex["n_episodes"], ex["gamma"], ex["lambda_"], ex["alpha"]
+    what = f"{name}(..., {', '.join(f'{k}={v!r}' for k, v in options.items())})"
+    res = call(
+        impl,
+        name,
+        env,
+        ex["policy"].copy(),
+        lam,
+        n,
+        np.random.default_rng(ex["seed"]),
+        alpha=alpha,
+        gamma=g,
+        V0=ex["V0"].copy(),
+        **options,
+    )
+    H = _history(res, n, S, what)
+    if not _close(H[0], ex["V0"], _sup(ex["V0"])):
+        raise TheoremViolation(f"{what}.history[0] = {fmt(H[0])} is not V0 = {fmt(ex['V0'])}")
+    for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n, what)):
+        expected = _lambda_return_step(H[k], states, rewards, g, lam, alpha)
+        if not _close(H[k + 1], expected, (1.0 + alpha * rewards.size) * (_sup(H[k]) + 1.0)):
+            raise TheoremViolation(
+                f"in episode {k} (states {states.tolist()}) {what} moves V from {fmt(H[k])} to "
+                f"{fmt(H[k + 1])}, but the offline lambda-return update gives {fmt(expected)}"
+            )
+
+
+@theorem(
+    id="offline-td-lambda-loop",
+    title="Offline TD(lambda) with accumulating traces makes the updates of the offline lambda-return "
+    "algorithm",
+    statement=r"""
+Run over whole episodes, offline TD($\lambda$) with accumulating traces (`td_lambda_prediction`
+with `online=False`: $e \leftarrow \gamma\lambda e + \mathbb 1\{S_t = \cdot\}$,
+$\Delta \mathrel{+}= \alpha \delta_t e$ with $V$ held fixed, $V \leftarrow V + \Delta$ at the end
+of the episode) changes $V$, in every episode, by the update of the offline $\lambda$-return
+algorithm,
+$\Delta(s) = \alpha \sum_t \mathbb 1\{S_t = s\}\big(G^\lambda_t - V(S_t)\big)$, with the
+$\lambda$-returns
+$G^\lambda_t = R_{t+1} + \gamma_{t+1}\big[(1-\lambda) V(S_{t+1}) + \lambda G^\lambda_{t+1}\big]$
+of the values $V$ at the start of the episode ($\gamma_T = 0$ at its end). The check reads
+each episode off the result (a ladder, whose top state loops, so states recur) and computes
+$V + \Delta$ from the result's own values before the episode.
+""",
+    source=f"{SB}, sections 12.1-12.2 and 12.4; Sutton & Barto (1998), section 7.4, equation (7.13)",
+    uses=("td_lambda_prediction",),
+    strategy=_ladder_lambda(),
+    chapter="td-prediction",
+)
+def check_offline_td_lambda_loop(ex: dict[str, Any], impl: Any) -> None:
+    _check_lambda_return_updates(ex, impl, "td_lambda_prediction", {"trace": "accumulating", "online": False})
+
+
+@theorem(
+    id="lambda-return-loop",
+    title="The offline lambda-return algorithm in its summed form makes the forward view's updates",
+    statement=r"""
+Run over whole episodes, the offline $\lambda$-return algorithm in its summed form
+(`lambda_return_prediction` with `sequential=False`) holds $V$ fixed during an episode and
+then changes it, in every episode, by
+$\Delta(s) = \alpha \sum_t \mathbb 1\{S_t = s\}\big(G^\lambda_t - V(S_t)\big)$, with the
+$\lambda$-returns
+$G^\lambda_t = R_{t+1} + \gamma_{t+1}\big[(1-\lambda) V(S_{t+1}) + \lambda G^\lambda_{t+1}\big]$
+of the values $V$ at the start of the episode ($\gamma_T = 0$ at its end): the update that
+offline TD($\lambda$) with accumulating traces makes (`offline-td-lambda-loop`). The check reads
+each episode off the result (a ladder, whose top state loops, so states recur) and computes
+$V + \Delta$ from the result's own values before the episode.
+""",
+    source=f"Sutton & Barto (1998), section 7.4, equation (7.13); {SB}, sections 12.1 and 12.4",
+    uses=("lambda_return_prediction",),
+    strategy=_ladder_lambda(),
+    chapter="td-prediction",
+)
+def check_lambda_return_loop(ex: dict[str, Any], impl: Any) -> None:
+    _check_lambda_return_updates(ex, impl, "lambda_return_prediction", {"sequential": False})
+
+
+@theorem(
+    id="td-one-is-monte-carlo",
+    title="Offline TD(1) is every-visit Monte Carlo with accumulating traces, first-visit with replacing "
+    "traces",
+    statement=r"""
+With $\lambda = 1$ and $V$ held fixed over an episode, TD with accumulating traces changes
+$V(s)$ by $\alpha \sum_{t:\, S_t = s} (G_t - V(s))$, the every-visit Monte Carlo increment,
+for every $\gamma$; with replacing traces ($e(S_t) \leftarrow 1$) and $\gamma = 1$ it changes
+$V(s)$ by $\alpha (G_{t_1} - V(s))$, $t_1$ the first visit to $s$: the first-visit Monte Carlo
+increment. (Between two visits $t_j < t_{j+1}$ a replacing trace telescopes the TD errors to
+$R_{t_j+1} + \dots + R_{t_{j+1}} + V(s) - V(s)$, so the segments add up to $G_{t_1} - V(s)$.)
+The check reads each episode off the result of `td_lambda_prediction` (`online=False`) on a
+ladder whose top state loops, so a state recurs within an episode.
+""",
+    source="Singh and Sutton (1996), Theorems 4 and 5 (accumulate-trace TD(1) is every-visit MC, "
+    f"replace-trace TD(1) is first-visit MC); {SB}, section 12.3",
+    uses=("td_lambda_prediction",),
+    strategy=_ladder_lambda(),
+    chapter="td-prediction",
+)
+def check_td_one_is_monte_carlo(ex: dict[str, Any], impl: Any) -> None:
+    S, n, alpha = ex["V0"].size, ex["n_episodes"], ex["alpha"]
+    for j, (trace, g) in enumerate((("accumulating", ex["gamma"]), ("replacing", 1.0))):
+        what = f"td_lambda_prediction(..., lambda_=1, trace={trace!r}, online=False, gamma={g})"
+        res = call(
+            impl,
+            "td_lambda_prediction",
+            _ladder_env(ex, g),
+            ex["policy"].copy(),
+            1.0,
+            n,
+            np.random.default_rng([ex["seed"], j]),
+            trace=trace,
+            online=False,
+            alpha=alpha,
+            gamma=g,
+            V0=ex["V0"].copy(),
+        )
+        H = _history(res, n, S, what)
+        if not _close(H[0], ex["V0"], _sup(ex["V0"])):
+            raise TheoremViolation(f"{what}.history[0] = {fmt(H[0])} is not V0 = {fmt(ex['V0'])}")
+        for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n, what)):
+            G, visited = _returns(rewards, g), states[:-1]
+            if trace == "replacing":
+                first = np.array([np.flatnonzero(visited == s)[0] for s in np.unique(visited)])
+                G, visited = G[first], visited[first]
+            expected = H[k].copy()
+            np.add.at(expected, visited, alpha * (G - H[k][visited]))
+            if not _close(H[k + 1], expected, (1.0 + alpha * rewards.size) * (_sup(H[k]) + 1.0)):
+                kind = "every-visit" if trace == "accumulating" else "first-visit"
+                raise TheoremViolation(
+                    f"in episode {k} (states {states.tolist()}) {what} moves V from {fmt(H[k])} to "
+                    f"{fmt(H[k + 1])}, but the {kind} Monte Carlo increment gives {fmt(expected)}"
+                )
+
+
+# ---------------------------------------------------------------------------- chains (control)
+@st.composite
+def _chain(draw: Any) -> dict[str, Any]:
+    """A random chain: K = 1..3 steps at the states ``labels[0..K-1]`` and m = 1..2 terminal
+    states ``labels[K:]`` (random indices). Episodes start on step 0; from step i, action a
+    ends the episode with probability ``stop[i, a]`` (1 on the last step), in terminal state
+    j with probability ``split[i, a, j]``, and else moves to step i + 1. The reward of each
+    outcome o (0 = move on, 1 + j = end in terminal j) is ``eighths[i, a, o] / 8`` plus a tag
+    below 1/8 that names (i, a, o), so an episode's length, first action and reward sum tell
+    every transition it made. Also gamma, initial values ``Q0`` (at least 1 in magnitude at
+    the terminal states, where no correct loop reads them), an exploration rate and a seed."""
+    K = draw(st.integers(1, 3))
+    A = draw(st.integers(1, 3))
+    m = draw(st.integers(1, 2))
+    S = K + m
+    stop = draw(hnp.arrays(np.float64, (K, A), elements=st.floats(0.0, 1.0, width=32)))
+    stop[K - 1] = 1.0
+    labels = np.array(draw(st.permutations(range(S))), dtype=np.int64)
+    Q0 = draw(hnp.arrays(np.float64, (S, A), elements=st.floats(-1.0, 1.0, width=32)))
+    signs = draw(hnp.arrays(np.float64, (m, A), elements=st.sampled_from([-1.0, 1.0])))
+    Q0[labels[K:]] = signs * draw(hnp.arrays(np.float64, (m, A), elements=st.floats(1.0, 10.0, width=32)))
+    return {
+        "stop": stop,
+        "split": draw(sts.dirichlet_rows(K, A, m)),
+        "eighths": draw(hnp.arrays(np.int64, (K, A, m + 1), elements=st.integers(-8, 8))),
+        "labels": labels,
+        "gamma": draw(st.floats(0.0, 0.9)),
+        "Q0": Q0,
+        "epsilon": draw(st.floats(0.5, 1.0)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+def _chain_rewards(ex: dict[str, Any]) -> np.ndarray:
+    """R[i, a, o]: eighths[i, a, o] / 8 plus the tag d b^i 2^-13 with the digit d = a (m + 1) + o
+    in base b = A (m + 1); the tags of an episode sum to less than b^3 2^-13 <= 729 / 8192 < 1/8."""
+    K, A, m1 = ex["eighths"].shape
+    digit = np.arange(A)[:, None] * m1 + np.arange(m1)[None, :]
+    tags = digit[None, :, :] * float(A * m1) ** np.arange(K)[:, None, None] * TAG
+    return ex["eighths"] / 8.0 + tags
+
+
+def _chain_env(ex: dict[str, Any]) -> TabularEnv:
+    stop, split, labels = ex["stop"], ex["split"], ex["labels"]
+    K, A = stop.shape
+    m = split.shape[2]
+    S = K + m
+    rew = _chain_rewards(ex)
+    P, R = np.zeros((S, A, S)), np.zeros((S, A, S))
+    for i in range(K):
+        s = int(labels[i])
+        if i < K - 1:
+            P[s, :, labels[i + 1]] = 1.0 - stop[i]
+            R[s, :, labels[i + 1]] = rew[i, :, 0]
+        for j in range(m):
+            P[s, :, labels[K + j]] += stop[i] * split[i, :, j]
+            R[s, :, labels[K + j]] = rew[i, :, 1 + j]
+    terminal = np.zeros(S, dtype=bool)
+    terminal[labels[K:]] = True
+    for t in labels[K:]:
+        P[t, :, t] = 1.0
+    initial = np.zeros(S)
+    initial[labels[0]] = 1.0
+    return TabularEnv(P, R, initial, terminal, ex["gamma"])
+
+
+def _chain_transitions(ex: dict[str, Any], env: TabularEnv, res: Any, n: int, what: str) -> list[Transition]:
+    """The transitions (s, a, r, s', terminated) of the episodes ``res`` reports, read off
+    their lengths, first actions and reward sums."""
+    lengths = _lengths(res, n, what)
+    returns = vector(_field(res, "episode_returns", what), n, f"{what}.episode_returns")
+    firsts = vector(_field(res, "initial_actions", what), n, f"{what}.initial_actions")
+    K, A, m1 = ex["eighths"].shape
+    labels, base, rew = ex["labels"], A * m1, _chain_rewards(ex)
+    out: list[Transition] = []
+    for k, (T, G) in enumerate(zip(lengths, returns, strict=True)):
+        units = float(G) / TAG
+        q = int(np.round(units)) if abs(units) < 2.0**50 else 0
+        tag = q % _TAGS_PER_EIGHTH
+        problem = ""
+        if T > K or abs(units - q) > 1e-6:
+            problem = "it is not a sum of rewards of this MDP"
+        elif tag >= base**T:
+            problem = "its tag names more steps than it lasted"
+        steps, coarse = [], 0
+        for i in range(0 if problem else T):
+            a, o = divmod(tag // base**i % base, m1)
+            s = int(labels[i])
+            s_next = int(labels[i + 1] if o == 0 else labels[K + o - 1])
+            if (o == 0) != (i < T - 1) or env.P[s, a, s_next] <= 0:
+                problem = f"its tag names step {i}, action {a}, outcome {o}, which cannot happen there"
+                break
+            steps.append((s, int(a), float(rew[i, a, o]), s_next, o > 0))
+            coarse += int(ex["eighths"][i, a, o])
+        if not problem and (q - tag) // _TAGS_PER_EIGHTH != coarse:
+            problem = "its coarse part is not the sum of the rewards its tag names"
+        if not problem and steps[0][1] != firsts[k]:
+            problem = f"its first action is {steps[0][1]}, not initial_actions[{k}] = {firsts[k]:g}"
+        if problem:
+            raise TheoremViolation(
+                f"{what} reports an episode {k} of {T} steps with the reward sum {G!r}, but {problem} "
+                "(the rewards are tagged so that their sum names the episode)"
+            )
+        out.extend(steps)
+    return out
+
+
+def _check_control_bound(
+    name: str, Q: np.ndarray, Q_star: np.ndarray, B: np.ndarray, terminal: np.ndarray, n: int
+) -> None:
+    err = np.where(terminal[:, None], 0.0, np.abs(Q - Q_star))
+    bad = np.argwhere(err > B + 1e-9)
+    if bad.size:
+        s, a = (int(i) for i in bad[0])
+        raise TheoremViolation(
+            f"after {n} episodes {name} gives Q = {fmt(Q)}: |Q({s}, {a}) - Q*({s}, {a})| = {err[s, a]:.4g} "
+            f"exceeds the bound {B[s, a]:.4g} (Q* = {fmt(Q_star)}; false-failure probability <= {DELTA})"
+        )
 
 
 @theorem(
     id="q-learning-converges",
     title="Q-learning with Robbins-Monro step sizes converges to the optimal action values",
     statement=r"""
-On small random episodic MDPs, Q-learning run from $Q = 0$ with step sizes
+On small random episodic MDPs (chains of 1-3 states with random rewards and one or two
+terminal states), Q-learning run from arbitrary $Q_0$ (arbitrary at the terminal states too:
+they enter no target, since $\gamma_t = 0$ on the step that ends the episode) with step sizes
 $\alpha = 1/N(s, a)$ and an $\varepsilon$-greedy behaviour policy ($\varepsilon \ge 0.5$)
 ends, with probability at least $1 - 10^{-9}$, within the error bound $B(s, a)$ of
 `q_learning_error_bound` of $Q^*$: $|Q(s, a) - Q^*(s, a)| \le B(s, a)$, where
 $B(s, a) = O\big(\sqrt{\log N(s,a) / N(s,a)}\big)$ once every action has been tried, so
-$Q \to Q^*$. The check runs 300 episodes.
+$Q \to Q^*$. $Q^*$ is value iteration, written out in the check; $B$ is computed from the
+transitions the run made, which its result names (the rewards are tagged so that each
+episode's reward sum identifies its actions and outcomes). The check runs 300 episodes.
 """,
     source=f"{SB}, section 6.5; Watkins and Dayan (1992); Jaakkola, Jordan and Singh (1994); {NOTES}",
     uses=("q_learning",),
-    strategy=_small_episodic_env_q(),
+    strategy=_chain(),
     chapter="td-control",
 )
 def check_q_learning_converges(ex: dict[str, Any], impl: Any) -> None:
-    mdp = ex["mdp"]
-    env = _Recorder(_env_of(mdp))
-    rng = np.random.default_rng(ex["seed"])
+    env = _chain_env(ex)
+    S, A = env.P.shape[:2]
+    n = CONVERGENCE_EPISODES
     res = call(
         impl,
         "q_learning",
         env,
-        CONVERGENCE_EPISODES,
-        rng,
+        n,
+        np.random.default_rng(ex["seed"]),
         alpha=ref.inverse_schedule(),
         epsilon=ex["epsilon"],
-        gamma=mdp.gamma,
+        gamma=ex["gamma"],
+        Q0=ex["Q0"].copy(),
     )
-    Q = matrix(res.Q, (mdp.n_states, mdp.n_actions), "q_learning(...).Q")
-    Q_star = ref.policy_iteration(mdp).Q
-    B = q_learning_error_bound(mdp, env.transitions, Q_star)
-    err = np.abs(Q - Q_star)
-    bad = np.argwhere(err > B + 1e-9)
-    if bad.size:
-        s, a = (int(i) for i in bad[0])
-        raise TheoremViolation(
-            f"after {CONVERGENCE_EPISODES} episodes Q = {fmt(Q)}: |Q({s}, {a}) - Q*({s}, {a})| = "
-            f"{err[s, a]:.4g} exceeds the bound {B[s, a]:.4g} (false-failure probability <= {DELTA})"
-        )
+    Q = matrix(_field(res, "Q", "q_learning(...)"), (S, A), "q_learning(...).Q")
+    transitions = _chain_transitions(ex, env, res, n, "q_learning(...)")
+    B = q_learning_error_bound(env, transitions, ex["Q0"])
+    _check_control_bound("q_learning", Q, _optimal_q(env, ex["gamma"]), B, env.terminal, n)
+
+
+@st.composite
+def _chain_glie(draw: Any) -> dict[str, Any]:
+    ex = draw(_chain())
+    del ex["epsilon"]
+    ex["epsilon_scale"] = draw(st.floats(1.0, 50.0, width=32))
+    ex["epsilon_offset"] = draw(st.floats(1.0, 50.0, width=32))
+    return ex
+
+
+@theorem(
+    id="sarsa-converges",
+    title="SARSA with GLIE exploration and Robbins-Monro step sizes converges to the optimal action values",
+    statement=r"""
+On the small random chains of `q-learning-converges`, SARSA run from arbitrary $Q_0$ with
+step sizes $\alpha = 1/N(s, a)$ and the GLIE exploration
+$\varepsilon_k = \min(1, c / (k + k_0))$ in episode $k$ (`inverse_schedule(c, k_0)`: every
+action is tried infinitely often, and the behaviour becomes greedy in the limit) ends, with
+probability at least $1 - 10^{-9}$, within $B(s, a)$ (`sarsa_error_bound`) of $Q^*$: the
+recursion of Q-learning's bound with the bootstrap error of $Q(S', A')$ bounded by
+$B(S', A')$ plus the gap $V^*(S') - Q^*(S', A')$ of the action $A'$ taken, whose average
+tends to $0$ under GLIE, so $Q \to Q^*$. The check runs 300 episodes.
+""",
+    source=f"{SB}, section 6.4, equation (6.7); Singh, Jaakkola, Littman and Szepesvari (2000), Theorem 1",
+    uses=("sarsa",),
+    strategy=_chain_glie(),
+    chapter="td-control",
+)
+def check_sarsa_converges(ex: dict[str, Any], impl: Any) -> None:
+    env = _chain_env(ex)
+    S, A = env.P.shape[:2]
+    n = CONVERGENCE_EPISODES
+    res = call(
+        impl,
+        "sarsa",
+        env,
+        n,
+        np.random.default_rng(ex["seed"]),
+        alpha=ref.inverse_schedule(),
+        epsilon=ref.inverse_schedule(ex["epsilon_scale"], ex["epsilon_offset"]),
+        gamma=ex["gamma"],
+        Q0=ex["Q0"].copy(),
+    )
+    Q = matrix(_field(res, "Q", "sarsa(...)"), (S, A), "sarsa(...).Q")
+    transitions = _chain_transitions(ex, env, res, n, "sarsa(...)")
+    B = sarsa_error_bound(env, transitions, ex["Q0"])
+    _check_control_bound("sarsa", Q, _optimal_q(env, ex["gamma"]), B, env.terminal, n)
 
 
 # ---------------------------------------------------------------------------- maximization bias
@@ -651,3 +1354,203 @@ def check_maximization_bias(ex: dict[str, Any], impl: Any) -> None:
             f"the double estimator averages {double:.4f} > max_a mu_a = {best:.4f} (slack {t_double:.4f}); "
             f"mu = {fmt(mu)}"
         )
+
+
+# ---------------------------------------------------------------------------- Double Q-learning
+#: States of the maximization-bias MDP of the Double Q-learning check, laid out as
+#: reference.envs.maximization_bias_mdp: 0 and 3 terminal, 1 = B, 2 = A (the start).
+_HIGH, _B, _A, _LOW = 0, 1, 2, 3
+#: At most this many steps are replayed under every sequence of coins (2^14 sequences).
+DOUBLE_Q_STEPS = 14
+
+
+@st.composite
+def _bias_mdp(draw: Any) -> dict[str, Any]:
+    """The maximization-bias MDP with M = 2..6 actions: from A, action 0 (left) leads to B and
+    the others (right) end the episode, all with reward 0; action b of B ends it with reward
+    mu_b + sigma (in state 0) or mu_b - sigma (in state 3), probability 1/2 each, where mu_b
+    and sigma are ``mu`` and ``sigma`` eighths, plus a tag (2 b + o) 2^-13 that names the
+    action b and the outcome o. Also a constant step size, an exploration rate, gamma, a
+    number of episodes (at most 7: 14 steps), initial values Q0 (at least 1 in magnitude at
+    the terminal states) and a seed."""
+    M = draw(st.integers(2, 6))
+    Q0 = draw(hnp.arrays(np.float64, (4, M), elements=st.floats(-1.0, 1.0, width=32)))
+    signs = draw(hnp.arrays(np.float64, (2, M), elements=st.sampled_from([-1.0, 1.0])))
+    Q0[[_HIGH, _LOW]] = signs * draw(hnp.arrays(np.float64, (2, M), elements=st.floats(1.0, 10.0, width=32)))
+    Q0[_B] += (np.arange(M) + 1) * 2.0**-20  # distinct, so that no argmax of B starts as a tie
+    return {
+        "mu": draw(hnp.arrays(np.int64, (M,), elements=st.integers(-8, 8))),
+        "sigma": draw(st.integers(1, 8)),
+        "n_episodes": draw(st.integers(2, DOUBLE_Q_STEPS // 2)),
+        "alpha": draw(st.floats(0.0625, 1.0, width=32)),
+        "epsilon": draw(st.floats(0.0, 1.0, width=32)),
+        "gamma": draw(st.floats(0.5, 1.0, width=32)),
+        "Q0": Q0,
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+def _bias_rewards(ex: dict[str, Any]) -> np.ndarray:
+    """R[b, o] of B's action b with outcome o (0: + sigma, 1: - sigma), tagged (2 b + o) 2^-13."""
+    mu, M = ex["mu"], ex["mu"].size
+    coarse = (mu[:, None] + np.array([1, -1])[None, :] * ex["sigma"]) / 8.0
+    return coarse + (2 * np.arange(M)[:, None] + np.arange(2)[None, :]) * TAG
+
+
+def _bias_env(ex: dict[str, Any]) -> TabularEnv:
+    M = ex["mu"].size
+    P, R = np.zeros((4, M, 4)), np.zeros((4, M, 4))
+    P[_A, 0, _B] = 1.0
+    P[_A, 1:, _LOW] = 1.0
+    P[_B, :, _HIGH] = P[_B, :, _LOW] = 0.5
+    R[_B, :, _HIGH], R[_B, :, _LOW] = _bias_rewards(ex).T
+    P[_HIGH, :, _HIGH] = P[_LOW, :, _LOW] = 1.0
+    return TabularEnv(P, R, np.eye(4)[_A], np.array([True, False, False, True]), ex["gamma"])
+
+
+def _bias_steps(ex: dict[str, Any], res: Any, what: str) -> list[Transition]:
+    """The steps (s, a, r, s', terminated) of the episodes ``res`` reports."""
+    n = ex["n_episodes"]
+    lengths = _lengths(res, n, what)
+    returns = vector(_field(res, "episode_returns", what), n, f"{what}.episode_returns")
+    firsts = vector(_field(res, "initial_actions", what), n, f"{what}.initial_actions")
+    M, rew = ex["mu"].size, _bias_rewards(ex)
+    steps: list[Transition] = []
+    for k, (T, G, a) in enumerate(zip(lengths, returns, firsts, strict=True)):
+        units = float(G) / TAG
+        q = int(np.round(units)) if abs(units) < 2.0**50 else -1
+        b, o = divmod(q % _TAGS_PER_EIGHTH, 2)
+        if T == 1 and G == 0.0 and a == int(a) and 1 <= a < M:
+            steps.append((_A, int(a), 0.0, _LOW, True))
+        elif T == 2 and a == 0 and abs(units - q) <= 1e-6 and b < M and float(G) == rew[b, o]:
+            steps += [(_A, 0, 0.0, _B, False), (_B, int(b), float(rew[b, o]), (_HIGH, _LOW)[o], True)]
+        else:
+            raise TheoremViolation(
+                f"{what} reports an episode {k} of {T} steps from action {a:g} with the reward sum {G!r}, "
+                "which no episode of this MDP has (its rewards are tagged so that the sum names the episode)"
+            )
+    return steps
+
+
+def _double_q_replays(
+    Q0: np.ndarray, steps: list[Transition], alpha: float, gamma: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(Q_1 + Q_2) / 2 after Double Q-learning's updates of ``steps`` under every sequence of
+    coins (bit t of c says which table step t updates), shape (2^n, S, A); and for each
+    sequence whether an argmax was a tie (within 1e-12), where an implementation may choose
+    either action."""
+    n, (S, A) = len(steps), Q0.shape
+    C = 1 << n
+    coins = (np.arange(C)[:, None] >> np.arange(n)[None, :]) & 1
+    Q = np.broadcast_to(Q0, (C, 2, S, A)).copy()
+    rows, tie = np.arange(C), np.zeros(C, dtype=bool)
+    for t, (s, a, r, s_next, done) in enumerate(steps):
+        i = coins[:, t]
+        if done:
+            target = np.full(C, r)
+        else:
+            select = Q[rows, i, s_next]  # (C, A): the updated table chooses the action ...
+            best = select.argmax(axis=1)
+            top = select[rows, best]
+            rest = np.where(np.arange(A)[None, :] == best[:, None], -np.inf, select).max(axis=1)
+            tie |= top - rest <= 1e-12 * (1.0 + np.abs(top))
+            target = r + gamma * Q[rows, 1 - i, s_next, best]  # ... and the other table values it
+        Q[rows, i, s, a] += alpha * (target - Q[rows, i, s, a])
+    return Q.mean(axis=1), tie
+
+
+@theorem(
+    id="double-q-two-estimators",
+    title="Double Q-learning selects the bootstrap action with one table and values it with the other",
+    statement=r"""
+On the maximization-bias MDP (from $A$, *left* leads to $B$ and *right* ends the episode, both
+with reward 0; each of the $M$ actions $b$ of $B$ ends it with reward $\mu_b + \sigma$ or
+$\mu_b - \sigma$, probability $\frac12$ each), Double Q-learning with a constant step size
+$\alpha$ returns $Q = \frac12 (Q_1 + Q_2)$ where, for some sequence of coins $i_t \in \{1, 2\}$,
+step $t$ makes the update
+$Q_{i}(S_t, A_t) \leftarrow Q_{i}(S_t, A_t) + \alpha\big[R_{t+1} +
+\gamma_{t+1} Q_{3-i}\big(S_{t+1}, \arg\max_a Q_{i}(S_{t+1}, a)\big) - Q_{i}(S_t, A_t)\big]$,
+$i = i_t$, $\gamma_{t+1} = 0$ on the step that ends the episode. Its bootstrap is the double
+estimator, which is not biased upward, $\mathbb E[Q_{3-i}(S', \arg\max_a Q_i(S', a))] \le
+\max_a \mathbb E[Q_{3-i}(S', a)]$, where the single estimator $\max_a Q_i(S', a)$ of
+Q-learning is (the maximization bias). The check reads the episodes off the result (the
+rewards are tagged so that each episode's reward sum names $B$'s action and outcome) and
+replays them under all $2^n$ coin sequences of their $n \le 14$ steps.
+""",
+    source=f"van Hasselt (2010), Algorithm 1 and Lemma 1; {SB}, section 6.7, equation (6.10), "
+    "Example 6.7 and Figure 6.5",
+    uses=("double_q_learning",),
+    strategy=_bias_mdp(),
+    chapter="double-q",
+)
+def check_double_q_two_estimators(ex: dict[str, Any], impl: Any) -> None:
+    env, Q0 = _bias_env(ex), ex["Q0"]
+    M = Q0.shape[1]
+    res = call(
+        impl,
+        "double_q_learning",
+        env,
+        ex["n_episodes"],
+        np.random.default_rng(ex["seed"]),
+        alpha=ex["alpha"],
+        epsilon=ex["epsilon"],
+        gamma=ex["gamma"],
+        Q0=Q0.copy(),
+    )
+    Q = matrix(_field(res, "Q", "double_q_learning(...)"), (4, M), "double_q_learning(...).Q")
+    steps = _bias_steps(ex, res, "double_q_learning(...)")
+    replays, tie = _double_q_replays(Q0, steps, ex["alpha"], ex["gamma"])
+    distance = np.abs(replays - Q[None]).max(axis=(1, 2))
+    if np.any(distance <= 1e-9 * (1.0 + _sup(Q0) + _sup(env.R_sas))) or np.any(tie):
+        return  # some coin sequence gives Q (or a tie, which an implementation may break either way)
+    c = int(np.argmin(distance))
+    raise TheoremViolation(
+        f"no sequence of coins makes Double Q-learning's updates of the {len(steps)} steps {steps} give "
+        f"Q = {fmt(Q)}; the closest, coins {[(c >> t) & 1 for t in range(len(steps))]}, gives "
+        f"{fmt(replays[c])}"
+    )
+
+
+#: Episodes of ``double-q-learning-converges``: each table sees about half of the transitions.
+DOUBLE_Q_EPISODES = 1000
+
+
+@theorem(
+    id="double-q-learning-converges",
+    title="Double Q-learning with Robbins-Monro step sizes converges to the optimal action values",
+    statement=r"""
+On the small random chains of `q-learning-converges`, Double Q-learning run from arbitrary
+$Q_0$ (arbitrary at the terminal states too) with step sizes $\alpha = 1/N_i(s, a)$ (each table
+$Q_i$ counts its own updates) and an $\varepsilon$-greedy behaviour policy in $Q_1 + Q_2$
+($\varepsilon \ge 0.5$) ends, with probability at least $1 - 10^{-9}$, with
+$Q = \frac12(Q_1 + Q_2)$ within $B(s, a)$ (`double_q_error_bound`) of $Q^*$. The bound does not
+know which table a fair coin chose at each step: after $n$ visits of $(s, a)$ each table has
+made at least $n/2 - O(\sqrt{n \log n})$ of the updates, and the double estimator's bootstrap
+$Q_{3-i}(S', \arg\max_a Q_i(S', a))$ is within $2 \max_b B(S', b) + B(S', a^*)$ of $V^*(S')$;
+$B = O\big(\sqrt{\log N(s,a) / N(s,a)}\big)$, so $Q \to Q^*$. The check runs 1000 episodes.
+""",
+    source=f"van Hasselt (2010), Theorem 1; {SB}, section 6.7; the bound: Hoeffding (1963) and "
+    "Azuma (1967), anytime by a union over n",
+    uses=("double_q_learning",),
+    strategy=_chain(),
+    chapter="double-q",
+)
+def check_double_q_learning_converges(ex: dict[str, Any], impl: Any) -> None:
+    env = _chain_env(ex)
+    S, A = env.P.shape[:2]
+    n = DOUBLE_Q_EPISODES
+    res = call(
+        impl,
+        "double_q_learning",
+        env,
+        n,
+        np.random.default_rng(ex["seed"]),
+        alpha=ref.inverse_schedule(),
+        epsilon=ex["epsilon"],
+        gamma=ex["gamma"],
+        Q0=ex["Q0"].copy(),
+    )
+    Q = matrix(_field(res, "Q", "double_q_learning(...)"), (S, A), "double_q_learning(...).Q")
+    transitions = _chain_transitions(ex, env, res, n, "double_q_learning(...)")
+    B = double_q_error_bound(env, transitions, ex["Q0"])
+    _check_control_bound("double_q_learning", Q, _optimal_q(env, ex["gamma"]), B, env.terminal, n)

@@ -34,6 +34,7 @@ import numpy as np
 
 import reference as ref
 from reference import TabularMDP
+from reference.envs import TabularEnv
 
 from ..registry import Theorem, TheoremViolation
 from ..runner import example_source, run_theorem
@@ -82,26 +83,33 @@ class SandboxAbort(BaseException):
 
 
 # ---------------------------------------------------------------------------- the proxy
-def _render_value(value: Any, example: dict[str, Any]) -> str:
+def _same(value: Any, ex_value: Any) -> bool:
+    if value is ex_value:
+        return True
+    if isinstance(value, np.ndarray) and isinstance(ex_value, np.ndarray):
+        return (
+            value.dtype == ex_value.dtype
+            and value.shape == ex_value.shape
+            and np.array_equal(value, ex_value)
+        )
+    return isinstance(value, float) and isinstance(ex_value, float) and value == ex_value
+
+
+def _render_value(value: Any, example: dict[str, Any], name: str | None = None) -> str:
+    """``value`` as the example's name for it (the parameter's own name first), or as Python."""
+    if name is not None and name in example and _same(value, example[name]):
+        return name
     for key, ex_value in example.items():
-        if value is ex_value:
+        if _same(value, ex_value):
             return key
-        if isinstance(value, np.ndarray) and isinstance(ex_value, np.ndarray):
-            if (
-                value.dtype == ex_value.dtype
-                and value.shape == ex_value.shape
-                and np.array_equal(value, ex_value)
-            ):
-                return key
-        elif (
-            isinstance(value, float)
-            and isinstance(ex_value, float)
-            and not isinstance(value, bool)
-            and value == ex_value
-        ):
-            return key
+    if isinstance(value, TabularEnv) and {"P", "R_sas", "initial", "terminal", "gamma"} <= set(example):
+        return "TabularEnv(P, R_sas, initial, terminal, gamma)"
+    if isinstance(value, np.random.Generator):
+        return "np.random.default_rng(seed)" if "seed" in example else "rng"
     if isinstance(value, np.ndarray):
         text = f"np.array({value.tolist()!r}, dtype=np.{value.dtype})"
+    elif type(value).__repr__ is object.__repr__:
+        text = f"<a {type(value).__name__}>"  # no memory address: reports stay byte-identical
     else:
         text = repr(value)
     if len(text) > 2000:
@@ -114,8 +122,9 @@ def _render_value(value: Any, example: dict[str, Any]) -> str:
 
 
 def render_call(name: str, args: Sequence[Any], kwargs: dict[str, Any], example: dict[str, Any]) -> str:
-    parts = [_render_value(a, example) for a in args]
-    parts += [f"{k}={_render_value(v, example)}" for k, v in kwargs.items()]
+    params = [p for p in inspect.signature(getattr(ref, name)).parameters] if hasattr(ref, name) else []
+    parts = [_render_value(a, example, params[i] if i < len(params) else None) for i, a in enumerate(args)]
+    parts += [f"{k}={_render_value(v, example, k)}" for k, v in kwargs.items()]
     return f"{name}({', '.join(parts)})"
 
 

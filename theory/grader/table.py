@@ -16,11 +16,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from hypothesis import assume
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import reference as ref
-from reference import PlanningResult, TabularMDP
+from reference import ControlResult, PlanningResult, PredictionResult, TabularMDP
+from reference.envs import TabularEnv
 
 from .. import strategies as sts
 from .._judging import fmt, optimal_actions_violations, tolerance, value_scale
@@ -340,6 +342,17 @@ _SOURCE_FILE = {
     "softmax_probs": "exploration.py",
     "sample_average_update": "bandits.py",
     "constant_step_update": "bandits.py",
+    **dict.fromkeys(
+        [
+            "mc_prediction",
+            "td0_prediction",
+            "td_lambda_prediction",
+            "sarsa",
+            "q_learning",
+            "double_q_learning",
+        ],
+        "learning.py",
+    ),
 }
 
 
@@ -510,6 +523,178 @@ def _array_rows() -> list[GradedFunction]:
     ]
 
 
+# ---------------------------------------------------------------------------- whole algorithms
+def _episode_counts(value: Returned, n: int, what: str) -> tuple[np.ndarray, np.ndarray]:
+    returns = _finite(
+        np.asarray(_real_array(value.fields.get("episode_returns"), f"{what}.episode_returns"), dtype=float),
+        f"{what}.episode_returns",
+    )
+    lengths = _real_array(value.fields.get("episode_lengths"), f"{what}.episode_lengths")
+    for arr, field_name in ((returns, "episode_returns"), (lengths, "episode_lengths")):
+        if arr.shape != (n,):
+            raise TheoremViolation(
+                f"{what}.{field_name} has shape {arr.shape}, expected (n_episodes,) = ({n},)"
+            )
+    if lengths.size and (lengths.dtype.kind not in "iu" or np.any(lengths < 1)):
+        raise TheoremViolation(
+            f"{what}.episode_lengths must be positive integers (steps per episode), got {fmt(lengths)}"
+        )
+    return returns, lengths.astype(np.int64)
+
+
+def _result_fields(value: Any, what: str, kind: str, needed: tuple[str, ...]) -> Returned:
+    if not isinstance(value, Returned) or value.type_name.startswith("<"):
+        got = value.type_name.strip("<>") if isinstance(value, Returned) else f"a {type(value).__name__}"
+        raise TheoremViolation(f"{what} is {got}; expected a {kind}({', '.join(needed)}, ...)")
+    missing = [f for f in needed if f not in value.fields]
+    if missing:
+        raise TheoremViolation(f"{what} ({value.type_name}) has no {', '.join(missing)}")
+    return value
+
+
+def control_output(value: Any, args: dict[str, Any], what: str) -> ControlResult:
+    """A ControlResult (or look-alike): Q (S, A) finite, and one return and length per episode."""
+    env, n = args["env"], int(args["n_episodes"])
+    S, A = int(env.observation_space.n), int(env.action_space.n)
+    fields = _result_fields(value, what, "ControlResult", ("Q", "episode_returns", "episode_lengths"))
+    Q = _real_array(fields.fields["Q"], f"{what}.Q")
+    if Q.shape != (S, A):
+        raise TheoremViolation(f"{what}.Q has shape {Q.shape}, expected (S, A) = {(S, A)}")
+    returns, lengths = _episode_counts(fields, n, what)
+    firsts = fields.fields.get("initial_actions")
+    first = (
+        np.asarray(firsts, dtype=np.int64)
+        if isinstance(firsts, np.ndarray) and firsts.shape == (n,)
+        else np.full(n, -1)
+    )
+    return ControlResult(_finite(Q.astype(float), f"{what}.Q"), returns, lengths, first)
+
+
+def prediction_output(value: Any, args: dict[str, Any], what: str) -> PredictionResult:
+    """A PredictionResult (or look-alike): V (S,) finite, its history, one return and length per episode."""
+    env, n = args["env"], int(args["n_episodes"])
+    S = int(env.observation_space.n)
+    fields = _result_fields(value, what, "PredictionResult", ("V", "episode_returns", "episode_lengths"))
+    V = _finite(np.asarray(_real_array(fields.fields["V"], f"{what}.V"), dtype=float), f"{what}.V")
+    if V.shape != (S,):
+        raise TheoremViolation(f"{what}.V has shape {V.shape}, expected (S,) = ({S},)")
+    history = fields.fields.get("history")
+    hist = np.asarray(history, dtype=float) if isinstance(history, np.ndarray) else np.empty((0, S))
+    if hist.shape != (n + 1, S):
+        raise TheoremViolation(
+            f"{what}.history has shape {hist.shape}, expected (n_episodes + 1, S) = ({n + 1}, {S})"
+        )
+    returns, lengths = _episode_counts(fields, n, what)
+    return PredictionResult(V, hist, returns, lengths)
+
+
+@st.composite
+def _episodes(draw: Any, control: bool, lambda_: bool = False) -> dict[str, Any]:
+    """A small episodic MDP as the arrays of a TabularEnv, a seed, step sizes and a start."""
+    mdp = draw(sts.episodic_mdps(max_states=4, sparse=st.just(False)))
+    terminal = mdp.absorbing_states()
+    assume(not terminal.all())
+    S, A = mdp.n_states, mdp.n_actions
+    ex: dict[str, Any] = {
+        "P": mdp.dense_P(),
+        "R_sas": np.repeat(np.asarray(mdp.R, dtype=float)[:, :, None], S, axis=2),
+        "initial": np.where(terminal, 0.0, 1.0) / (S - terminal.sum()),
+        "terminal": terminal,
+        "gamma": mdp.gamma,
+    }
+    if not control:
+        ex["policy"] = draw(sts.policies(mdp))
+        if lambda_:
+            ex["lambda_"] = draw(st.floats(0.0, 1.0))
+    ex["n_episodes"] = draw(st.integers(0, 12))
+    ex["seed"] = draw(st.integers(0, 2**32 - 1))
+    ex["alpha"] = draw(st.floats(0.05, 1.0))
+    if control:
+        ex["epsilon"] = draw(st.floats(0.0, 1.0))
+        ex["Q0"] = draw(hnp.arrays(np.float64, (S, A), elements=_reals))
+    else:
+        ex["V0"] = draw(hnp.arrays(np.float64, (S,), elements=_reals))
+    return ex
+
+
+def _agree_episodes(name: str) -> Any:
+    """The contract every learning loop keeps, whatever its random draws: the same seed gives
+    the same result; a terminal state's value is never updated (an episode ends on entering
+    it, so no update starts there); no episode, no change."""
+    control = name in ("sarsa", "q_learning", "double_q_learning")
+
+    def check(ex: dict[str, Any], impl: Any) -> None:
+        def run() -> Any:
+            env = TabularEnv(ex["P"], ex["R_sas"], ex["initial"], ex["terminal"], ex["gamma"])
+            rng = np.random.default_rng(ex["seed"])
+            if control:
+                return getattr(impl, name)(
+                    env, ex["n_episodes"], rng, alpha=ex["alpha"], epsilon=ex["epsilon"], Q0=ex["Q0"].copy()
+                )
+            head = (env, ex["policy"].copy()) + ((ex["lambda_"],) if "lambda_" in ex else ())
+            return getattr(impl, name)(*head, ex["n_episodes"], rng, alpha=ex["alpha"], V0=ex["V0"].copy())
+
+        first, second = run(), run()
+        table, start = ("Q", ex["Q0"]) if control else ("V", ex["V0"])
+        got, again = getattr(first, table), getattr(second, table)
+        if not (np.array_equal(got, again) and np.array_equal(first.episode_returns, second.episode_returns)):
+            raise TheoremViolation(
+                f"{name} gave two results for the same seed: {table} = {fmt(got)}, then {fmt(again)}; "
+                "draw every random number from the rng argument"
+            )
+        differs = np.any(got != start, axis=1) if control else got != start
+        changed = np.flatnonzero(ex["terminal"] & differs)
+        if changed.size:
+            s = int(changed[0])
+            raise TheoremViolation(
+                f"{name} changed {table} of the terminal state {s} from {fmt(start[s])} to {fmt(got[s])}: "
+                "an episode ends on entering a terminal state, so no update starts there"
+            )
+        if ex["n_episodes"] == 0 and not np.array_equal(got, start):
+            raise TheoremViolation(
+                f"{name} with n_episodes = 0 returned {table} = {fmt(got)}, not its start {fmt(start)}"
+            )
+        if not control:
+            history = first.history
+            if not (np.array_equal(history[0], start) and np.array_equal(history[-1], got)):
+                raise TheoremViolation(
+                    f"{name}(...).history must start at V0 and end at V: history[0] = {fmt(history[0])}, "
+                    f"history[-1] = {fmt(history[-1])}, V = {fmt(got)}"
+                )
+
+    return check
+
+
+_CONTRACT = (
+    r"On small episodic MDPs, from any start `{start}` and with any step size, `{name}` returns the "
+    r"same result for the same seed (every random number comes from `rng`), never changes the value "
+    r"of a terminal state (no update starts there), returns `{start}` unchanged when `n_episodes = 0`, "
+    r"and one return and length per episode."
+)
+
+
+def _learning_rows() -> list[GradedFunction]:
+    """The whole learning algorithms: graded by the registry's theorems that run them."""
+    rows = []
+    for name, returns, control in [
+        ("mc_prediction", "a PredictionResult(V, history, episode_returns, episode_lengths)", False),
+        ("td0_prediction", "a PredictionResult(V, history, episode_returns, episode_lengths)", False),
+        ("td_lambda_prediction", "a PredictionResult(V, history, episode_returns, episode_lengths)", False),
+        ("sarsa", "a ControlResult(Q, episode_returns, episode_lengths, initial_actions)", True),
+        ("q_learning", "a ControlResult(Q, episode_returns, episode_lengths, initial_actions)", True),
+        ("double_q_learning", "a ControlResult(Q, episode_returns, episode_lengths, initial_actions)", True),
+    ]:
+        statement = _CONTRACT.format(name=name, start="Q0" if control else "V0")
+        strategy = _episodes(control=control, lambda_=name == "td_lambda_prediction")
+        validate = control_output if control else prediction_output
+        rows.append(
+            GradedFunction(
+                name, returns, validate, _agreement(name, statement, _agree_episodes(name), strategy)
+            )
+        )
+    return rows
+
+
 def _agreement(name: str, statement: str, check: Any, strategy: Any) -> Theorem:
     return Theorem(
         id=f"{name.replace('_', '-')}-matches-reference",
@@ -647,6 +832,7 @@ GRADED: dict[str, GradedFunction] = {
             _planning_mdp().map(lambda m: {"mdp": m}),
         ),
         *_array_rows(),
+        *_learning_rows(),
     ]
 }
 
@@ -733,6 +919,42 @@ HINTS: dict[str, str] = {
     "linear-programming-matches-reference": "minimize sum_s V(s) subject to V(s) >= R(s, a) + gamma "
     "sum_s' P_sa(s') V(s') for every (s, a) (scipy.optimize.linprog), then read off Q and the policy.",
 }
+
+HINTS.update(
+    {
+        "double_q_learning:double-q-two-estimators": "Flip a coin to pick the table Q_i to update, choose "
+        "the "
+        "next action by argmax of Q_i(s', .), and value it with the other table: Q_{1-i}(s', a*).",
+        "q_learning:q-learning-converges": "When a step terminates the episode the target is the reward "
+        "alone: never bootstrap from the terminal state's values. Use the step size the schedule gives "
+        "for the number of earlier updates of (s, a).",
+        "mc_prediction:mc-sample-average": "With first_visit=True update each state once per episode, with "
+        "the return from its first visit; with first_visit=False at every visit.",
+        "sarsa-converges": "Choose A' epsilon-greedily in S' before the update, use Q(S', A') in the target "
+        "(the reward alone when the step terminates), and take A' as the next action.",
+        "double-q-learning-converges": "Keep two tables, act epsilon-greedily in Q_1 + Q_2, and return their "
+        "mean; the target of the table you update is valued by the other table.",
+        "td0-converges": "V(s) <- V(s) + alpha (r + gamma V(s') - V(s)), with the reward alone as target on "
+        "the terminating step, and the step size the schedule gives for the number of earlier updates of s.",
+        "mc-converges": "The return G_t = r_{t+1} + gamma G_{t+1}, computed backward from the end of the "
+        "episode (from 0 when it terminated); average the returns of each state.",
+        "td-one-is-monte-carlo": "TD(lambda) decays the traces by gamma lambda before adding the current "
+        "state's 1; with lambda = 1 and offline updates it is every-visit Monte Carlo.",
+    }
+)
+for _name in (
+    "mc_prediction",
+    "td0_prediction",
+    "td_lambda_prediction",
+    "sarsa",
+    "q_learning",
+    "double_q_learning",
+):
+    HINTS[f"{_name.replace('_', '-')}-matches-reference"] = (
+        "Draw every random number from the rng argument (no np.random.*, no random module), so the same "
+        "seed gives the same result; never update the value of a terminal state; return the start values "
+        "unchanged when n_episodes = 0, and one return and length per episode."
+    )
 
 SANDBOX_HINTS = {
     "timeout": "The function ran past the time limit: check its loop's stopping condition (does it "

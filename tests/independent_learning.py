@@ -1,0 +1,260 @@
+"""Learning loops written independently of reference/learning.py, as a student would write
+them from Sutton & Barto's boxes: other loops, other ways to draw the random numbers (a
+fresh environment seed every episode, epsilon-greedy by a coin and a uniform action, ties
+broken at random), backward returns. Correct, but never the reference's random streams: the
+registry's theorems must accept them (tests/test_learning_algorithms.py).
+
+The file is self-contained (numpy only), so that its source can also be graded in the
+grader's sandbox.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Prediction:
+    V: np.ndarray
+    history: np.ndarray
+    episode_returns: np.ndarray
+    episode_lengths: np.ndarray
+
+
+@dataclass(frozen=True)
+class Control:
+    Q: np.ndarray
+    episode_returns: np.ndarray
+    episode_lengths: np.ndarray
+    initial_actions: np.ndarray
+
+
+def _step_size(alpha: Any) -> Any:
+    return alpha if callable(alpha) else (lambda t: float(alpha))
+
+
+def _argmax(q: np.ndarray, rng: np.random.Generator) -> int:
+    best = np.flatnonzero(q == q.max())
+    return int(best[0] if best.size == 1 else rng.choice(best))
+
+
+def _explore(q: np.ndarray, epsilon: float, rng: np.random.Generator) -> int:
+    if rng.random() < epsilon:
+        return int(rng.integers(q.size))
+    return _argmax(q, rng)
+
+
+def _act(policy: np.ndarray, s: int, rng: np.random.Generator) -> int:
+    p = np.asarray(policy, dtype=float)
+    if p.ndim == 1:
+        return int(p[s])
+    return int(rng.choice(p.shape[1], p=p[s] / p[s].sum()))
+
+
+def _episode(env: Any, policy: np.ndarray, rng: np.random.Generator) -> tuple[list[int], list[float]]:
+    s, _ = env.reset(seed=int(rng.integers(2**31)))
+    states, rewards = [int(s)], []
+    done = False
+    while not done:
+        s, r, terminated, truncated, _ = env.step(_act(policy, states[-1], rng))
+        states.append(int(s))
+        rewards.append(float(r))
+        done = terminated or truncated
+    return states, rewards
+
+
+def td0_prediction(env, policy, n_episodes, rng, *, alpha=0.1, gamma=None, V0=None, max_steps=10_000):
+    gamma = env.gamma if gamma is None else gamma
+    step = _step_size(alpha)
+    V = np.array(V0, dtype=float) if V0 is not None else np.zeros(env.observation_space.n)
+    N = np.zeros(V.size, dtype=int)
+    history, returns, lengths = [V.copy()], [], []
+    for _ in range(n_episodes):
+        s, _ = env.reset(seed=int(rng.integers(2**31)))
+        total, t, done = 0.0, 0, False
+        while not done:
+            s2, r, terminated, truncated, _ = env.step(_act(policy, s, rng))
+            target = r if terminated else r + gamma * V[s2]
+            V[s] += step(N[s]) * (target - V[s])
+            N[s] += 1
+            total, t, s, done = total + r, t + 1, s2, terminated or truncated
+        history.append(V.copy())
+        returns.append(total)
+        lengths.append(t)
+    return Prediction(V, np.array(history), np.array(returns), np.array(lengths))
+
+
+def mc_prediction(
+    env, policy, n_episodes, rng, *, first_visit=True, alpha=None, gamma=None, V0=None, max_steps=10_000
+):
+    """S&B's box "First-visit MC prediction": returns accumulated backward, t = T-1, ..., 0."""
+    gamma = env.gamma if gamma is None else gamma
+    V = np.array(V0, dtype=float) if V0 is not None else np.zeros(env.observation_space.n)
+    step = (lambda t: 1.0 / (t + 1)) if alpha is None else _step_size(alpha)
+    N = np.zeros(V.size, dtype=int)
+    history, returns, lengths = [V.copy()], [], []
+    for _ in range(n_episodes):
+        states, rewards = _episode(env, policy, rng)
+        G = 0.0
+        for t in range(len(rewards) - 1, -1, -1):
+            G = gamma * G + rewards[t]
+            s = states[t]
+            if first_visit and s in states[:t]:
+                continue
+            V[s] += step(N[s]) * (G - V[s])
+            N[s] += 1
+        history.append(V.copy())
+        returns.append(sum(rewards))
+        lengths.append(len(rewards))
+    return Prediction(V, np.array(history), np.array(returns), np.array(lengths))
+
+
+def td_lambda_prediction(
+    env,
+    policy,
+    lambda_,
+    n_episodes,
+    rng,
+    *,
+    trace="accumulating",
+    online=True,
+    alpha=0.1,
+    gamma=None,
+    V0=None,
+    max_steps=10_000,
+):
+    gamma = env.gamma if gamma is None else gamma
+    step = _step_size(alpha)
+    V = np.array(V0, dtype=float) if V0 is not None else np.zeros(env.observation_space.n)
+    history, returns, lengths = [V.copy()], [], []
+    for k in range(n_episodes):
+        states, rewards = _episode(env, policy, rng)
+        frozen, e, dV = V.copy(), np.zeros(V.size), np.zeros(V.size)
+        for t, r in enumerate(rewards):
+            s, s2 = states[t], states[t + 1]
+            e *= gamma * lambda_
+            e[s] = 1.0 if trace == "replacing" else e[s] + 1.0
+            W = V if online else frozen
+            last = t == len(rewards) - 1
+            delta = r + (0.0 if last else gamma * W[s2]) - W[s]
+            if online:
+                V += step(k) * delta * e
+            else:
+                dV += step(k) * delta * e
+        V += dV
+        history.append(V.copy())
+        returns.append(sum(rewards))
+        lengths.append(len(rewards))
+    return Prediction(V, np.array(history), np.array(returns), np.array(lengths))
+
+
+def lambda_return_prediction(
+    env,
+    policy,
+    lambda_,
+    n_episodes,
+    rng,
+    *,
+    sequential=True,
+    alpha=0.1,
+    gamma=None,
+    V0=None,
+    max_steps=10_000,
+):
+    """The forward view: G^lambda_t as the weighted sum of n-step returns, term by term."""
+    gamma = env.gamma if gamma is None else gamma
+    step = _step_size(alpha)
+    V = np.array(V0, dtype=float) if V0 is not None else np.zeros(env.observation_space.n)
+    history, returns, lengths = [V.copy()], [], []
+    for k in range(n_episodes):
+        states, rewards = _episode(env, policy, rng)
+        T, frozen = len(rewards), V.copy()
+        G_lambda = []
+        for t in range(T):
+            total = 0.0
+            for n in range(1, T - t + 1):  # G_{t:t+n}, bootstrapped unless it reaches the end
+                G = sum(gamma**i * rewards[t + i] for i in range(n))
+                if t + n < T:
+                    G += gamma**n * frozen[states[t + n]]
+                weight = (1 - lambda_) * lambda_ ** (n - 1) if t + n < T else lambda_ ** (T - t - 1)
+                total += weight * G
+            G_lambda.append(total)
+        if sequential:
+            for t in range(T):
+                V[states[t]] += step(k) * (G_lambda[t] - V[states[t]])
+        else:
+            for t in range(T):
+                V[states[t]] += step(k) * (G_lambda[t] - frozen[states[t]])
+        history.append(V.copy())
+        returns.append(sum(rewards))
+        lengths.append(T)
+    return Prediction(V, np.array(history), np.array(returns), np.array(lengths))
+
+
+def _control(env, n_episodes, rng, alpha, epsilon, gamma, Q0, kind):
+    gamma = env.gamma if gamma is None else gamma
+    step, eps = _step_size(alpha), _step_size(epsilon)
+    S, A = env.observation_space.n, env.action_space.n
+    Q = np.array(Q0, dtype=float) if Q0 is not None else np.zeros((S, A))
+    N = np.zeros((S, A), dtype=int)
+    returns, lengths, firsts = [], [], []
+    for k in range(n_episodes):
+        s, _ = env.reset(seed=int(rng.integers(2**31)))
+        a = _explore(Q[s], eps(k), rng)
+        firsts.append(a)
+        total, t, done = 0.0, 0, False
+        while not done:
+            s2, r, terminated, truncated, _ = env.step(a)
+            a2 = None if terminated else _explore(Q[s2], eps(k), rng)
+            if terminated:
+                target = r
+            elif kind == "sarsa":
+                target = r + gamma * Q[s2, a2]
+            else:
+                target = r + gamma * Q[s2].max()
+            Q[s, a] += step(N[s, a]) * (target - Q[s, a])
+            N[s, a] += 1
+            total, t, done = total + r, t + 1, terminated or truncated
+            s, a = s2, a2
+        returns.append(total)
+        lengths.append(t)
+    return Control(Q, np.array(returns), np.array(lengths), np.array(firsts))
+
+
+def q_learning(env, n_episodes, rng, *, alpha=0.5, epsilon=0.1, gamma=None, Q0=None, max_steps=10_000):
+    return _control(env, n_episodes, rng, alpha, epsilon, gamma, Q0, "q_learning")
+
+
+def sarsa(env, n_episodes, rng, *, alpha=0.5, epsilon=0.1, gamma=None, Q0=None, max_steps=10_000):
+    return _control(env, n_episodes, rng, alpha, epsilon, gamma, Q0, "sarsa")
+
+
+def double_q_learning(env, n_episodes, rng, *, alpha=0.5, epsilon=0.1, gamma=None, Q0=None, max_steps=10_000):
+    """S&B's box "Double Q-learning", with a coin drawn before the step and ties at random."""
+    gamma = env.gamma if gamma is None else gamma
+    step, eps = _step_size(alpha), _step_size(epsilon)
+    S, A = env.observation_space.n, env.action_space.n
+    Q1 = np.array(Q0, dtype=float) if Q0 is not None else np.zeros((S, A))
+    Q2 = Q1.copy()
+    N1, N2 = np.zeros((S, A), dtype=int), np.zeros((S, A), dtype=int)
+    returns, lengths, firsts = [], [], []
+    for k in range(n_episodes):
+        s, _ = env.reset(seed=int(rng.integers(2**31)))
+        total, t, done = 0.0, 0, False
+        while not done:
+            first_table = rng.random() < 0.5
+            a = _explore(Q1[s] + Q2[s], eps(k), rng)
+            if t == 0:
+                firsts.append(a)
+            s2, r, terminated, truncated, _ = env.step(a)
+            Qi, Qo, Ni = (Q1, Q2, N1) if first_table else (Q2, Q1, N2)
+            target = r if terminated else r + gamma * Qo[s2, _argmax(Qi[s2], rng)]
+            Qi[s, a] += step(Ni[s, a]) * (target - Qi[s, a])
+            Ni[s, a] += 1
+            total, t, done, s = total + r, t + 1, terminated or truncated, s2
+        returns.append(total)
+        lengths.append(t)
+    return Control((Q1 + Q2) / 2, np.array(returns), np.array(lengths), np.array(firsts))
