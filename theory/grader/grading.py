@@ -286,47 +286,43 @@ def _run_check(
 
     wrapped = dataclasses.replace(thm, check=check)
     hint = HINTS.get(f"{graded.name}:{thm.id}", HINTS.get(thm.id, ""))
-    try:
-        result = run_theorem(wrapped, proxy, max_examples=examples, seed_value=seed)
-    except SandboxAbort as abort:
-        if not abort.show_example:
-            hint = f"Write {graded.name}: replace the raise NotImplementedError of the starter by its body."
-            return CheckOutcome(
-                graded.name, thm.id, thm.title, thm.statement, False, 0, abort.message, hint=hint
-            )
+
+    def outcome(
+        passed: bool, examples: int, message: str = "", shown: bool = True, counterexample: str | None = None
+    ) -> CheckOutcome:
+        """The check's outcome; a failure ``shown`` with its example, last call and hint."""
+        if passed or not shown:
+            return CheckOutcome(graded.name, thm.id, thm.title, thm.statement, passed, examples, message)
         return CheckOutcome(
             graded.name,
             thm.id,
             thm.title,
             thm.statement,
-            False,
-            0,
-            abort.message,
-            example_source(proxy.example),
+            passed,
+            examples,
+            message,
+            example_source(proxy.example) if counterexample is None else counterexample,
             proxy.last_call or "",
             SANDBOX_HINTS.get(proxy.failure_kind, hint),
         )
+
+    try:
+        result = run_theorem(wrapped, proxy, max_examples=examples, seed_value=seed)
+    except SandboxAbort as abort:
+        if not abort.show_example:
+            write = f"Write {graded.name}: replace the raise NotImplementedError of the starter by its body."
+            return dataclasses.replace(outcome(False, 0, abort.message, shown=False), hint=write)
+        return outcome(False, 0, abort.message)
     if result.passed and proxy.calls == 0:
         # A check that never called the function cannot judge it, so it awards nothing.
         message = (
             f"this check ran {result.examples} examples without calling {graded.name}, so it cannot "
             "award it points (a defect of the check, not of the submission)"
         )
-        return CheckOutcome(graded.name, thm.id, thm.title, thm.statement, False, result.examples, message)
+        return outcome(False, result.examples, message, shown=False)
     if result.passed:
-        return CheckOutcome(graded.name, thm.id, thm.title, thm.statement, True, result.examples)
-    return CheckOutcome(
-        graded.name,
-        thm.id,
-        thm.title,
-        thm.statement,
-        False,
-        result.examples,
-        result.error or "",
-        result.counterexample or "",
-        proxy.last_call or "",
-        SANDBOX_HINTS.get(proxy.failure_kind, hint),
-    )
+        return outcome(True, result.examples)
+    return outcome(False, result.examples, result.error or "", counterexample=result.counterexample or "")
 
 
 def grade(

@@ -319,6 +319,17 @@ def _agree_linear_programming(ex: dict[str, Any], impl: Any) -> None:
     _close(res.Q, Q_V, tol, "linear_programming(mdp).Q against q_from_v(mdp, V)")
 
 
+#: The whole learning algorithms of the graded set (reference/learning.py), in table order.
+LEARNING_LOOPS = (
+    "mc_prediction",
+    "td0_prediction",
+    "td_lambda_prediction",
+    "sarsa",
+    "q_learning",
+    "double_q_learning",
+)
+_CONTROL_LOOPS = ("sarsa", "q_learning", "double_q_learning")
+
 #: Where each graded function lives in reference/ (planning.py unless listed).
 _SOURCE_FILE = {
     "q_from_v": "bellman.py",
@@ -342,17 +353,7 @@ _SOURCE_FILE = {
     "softmax_probs": "exploration.py",
     "sample_average_update": "bandits.py",
     "constant_step_update": "bandits.py",
-    **dict.fromkeys(
-        [
-            "mc_prediction",
-            "td0_prediction",
-            "td_lambda_prediction",
-            "sarsa",
-            "q_learning",
-            "double_q_learning",
-        ],
-        "learning.py",
-    ),
+    **dict.fromkeys(LEARNING_LOOPS, "learning.py"),
 }
 
 
@@ -621,7 +622,7 @@ def _agree_episodes(name: str) -> Any:
     """The contract every learning loop keeps, whatever its random draws: the same seed gives
     the same result; a terminal state's value is never updated (an episode ends on entering
     it, so no update starts there); no episode, no change."""
-    control = name in ("sarsa", "q_learning", "double_q_learning")
+    control = name in _CONTROL_LOOPS
 
     def check(ex: dict[str, Any], impl: Any) -> None:
         def run() -> Any:
@@ -676,22 +677,18 @@ _CONTRACT = (
 def _learning_rows() -> list[GradedFunction]:
     """The whole learning algorithms: graded by the registry's theorems that run them."""
     rows = []
-    for name, returns, control in [
-        ("mc_prediction", "a PredictionResult(V, history, episode_returns, episode_lengths)", False),
-        ("td0_prediction", "a PredictionResult(V, history, episode_returns, episode_lengths)", False),
-        ("td_lambda_prediction", "a PredictionResult(V, history, episode_returns, episode_lengths)", False),
-        ("sarsa", "a ControlResult(Q, episode_returns, episode_lengths, initial_actions)", True),
-        ("q_learning", "a ControlResult(Q, episode_returns, episode_lengths, initial_actions)", True),
-        ("double_q_learning", "a ControlResult(Q, episode_returns, episode_lengths, initial_actions)", True),
-    ]:
+    for name in LEARNING_LOOPS:
+        control = name in _CONTROL_LOOPS
+        returns = (
+            "a ControlResult(Q, episode_returns, episode_lengths, initial_actions)"
+            if control
+            else "a PredictionResult(V, history, episode_returns, episode_lengths)"
+        )
         statement = _CONTRACT.format(name=name, start="Q0" if control else "V0")
         strategy = _episodes(control=control, lambda_=name == "td_lambda_prediction")
         validate = control_output if control else prediction_output
-        rows.append(
-            GradedFunction(
-                name, returns, validate, _agreement(name, statement, _agree_episodes(name), strategy)
-            )
-        )
+        agreement = _agreement(name, statement, _agree_episodes(name), strategy)
+        rows.append(GradedFunction(name, returns, validate, agreement))
     return rows
 
 
@@ -942,14 +939,7 @@ HINTS.update(
         "state's 1; with lambda = 1 and offline updates it is every-visit Monte Carlo.",
     }
 )
-for _name in (
-    "mc_prediction",
-    "td0_prediction",
-    "td_lambda_prediction",
-    "sarsa",
-    "q_learning",
-    "double_q_learning",
-):
+for _name in LEARNING_LOOPS:
     HINTS[f"{_name.replace('_', '-')}-matches-reference"] = (
         "Draw every random number from the rng argument (no np.random.*, no random module), so the same "
         "seed gives the same result; never update the value of a terminal state; return the start values "
