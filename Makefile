@@ -10,7 +10,7 @@ MATHJAX := book/_mathjax/tex-svg-full.js
 BOOK_HTML := book/_build/html/index.html
 PYTEST_ARGS ?=
 
-.PHONY: all book test bench check lint clean distclean
+.PHONY: all book test bench check mutate lint clean distclean
 
 all: test
 
@@ -40,8 +40,21 @@ bench: $(STAMP)
 check: $(STAMP)
 	$(BIN)/rlref check
 
+# Mutation testing of reference/ with cosmic-ray, against the theorems and against the tests
+# (a full run takes days on two cores; not part of `make test`). A subset, e.g.:
+#   make mutate MUTATE_MODULES="reference/bellman.py reference/exploration.py" MUTATE_SAMPLE=30
+# Variables: MUTATE_MODULES, MUTATE_SUITES (theorems tests), MUTATE_SAMPLE (a count or a
+# fraction per module), MUTATE_SEED, MUTATE_EXAMPLES, MUTATE_TIME_LIMIT; MUTATE_ARGS=--resume
+# goes on with an interrupted run. The report: build/mutate/report.md (see tools/mutate).
+MUTATE_ARGS ?=
+mutate: $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[mutate]"
+	MUTATE_MODULES="$(MUTATE_MODULES)" MUTATE_SUITES="$(MUTATE_SUITES)" MUTATE_SAMPLE="$(MUTATE_SAMPLE)" \
+	MUTATE_SEED="$(MUTATE_SEED)" MUTATE_EXAMPLES="$(MUTATE_EXAMPLES)" MUTATE_TIME_LIMIT="$(MUTATE_TIME_LIMIT)" \
+	$(BIN)/python -m tools.mutate $(MUTATE_ARGS)
+
 lint: $(STAMP)
-	$(BIN)/ruff check reference theory tests book/_ext
+	$(BIN)/ruff check reference theory tests book/_ext tools
 	$(BIN)/mypy
 
 clean:

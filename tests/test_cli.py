@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -70,3 +71,51 @@ def test_console_script_is_installed() -> None:
     )
     assert done.returncode == 0, done.stderr
     assert "two-state-closed-form" in done.stdout and "1 passed, 0 failed" in done.stdout
+
+
+HANGS = """
+def bellman_optimality_backup(mdp, V):
+    while True:   # BUG: never returns
+        pass
+"""
+
+
+def test_check_stops_a_hanging_implementation_at_the_time_limit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    impl = tmp_path / "student.py"
+    impl.write_text(HANGS)
+    out = tmp_path / "results.json"
+    argv = [
+        "check",
+        "--impl",
+        str(impl),
+        "--only",
+        "bellman-contraction",
+        "--time-limit",
+        "2",
+        "--json",
+        str(out),
+    ]
+    start = time.perf_counter()
+    code = main(argv)
+    seconds = time.perf_counter() - start
+    printed = capsys.readouterr().out
+    assert code == 1 and seconds < 2 + 3, seconds  # the limit, plus loading the file and the report
+    assert "FAILED bellman-contraction: time limit reached" in printed and "mdp = TabularMDP(" in printed
+    (result,) = json.loads(out.read_text())
+    assert result["status"] == "failed" and result["timed_out"] is True
+
+
+@pytest.mark.parametrize("option", ["--time-limit", "--shrink-limit"])
+def test_limits_must_be_positive(option: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check", "--only", "value-bound", option, "0"]) == 2
+    assert f"{option} must be positive" in capsys.readouterr().err
+
+
+def test_check_help_documents_the_time_limit(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(["check", "--help"])
+    assert exit_.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--time-limit S" in text and "at least 60 s" in text and "--shrink-limit S" in text

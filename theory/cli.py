@@ -1,8 +1,9 @@
 """The ``rlref`` command line.
 
-``rlref check [--profile ci|thorough] [--only ID ...] [--json FILE] [--impl FILE.py]``
-runs the registered theorems against the reference (or against the module in FILE.py),
-prints a table and exits 1 if any theorem fails. ``rlref list`` lists the registry.
+``rlref check [--profile ci|thorough] [--only ID ...] [--json FILE] [--impl FILE.py]
+[--time-limit S] [--shrink-limit S]`` runs the registered theorems against the reference (or
+against the module in FILE.py), each within a time limit, prints a table and exits 1 if any
+theorem fails. ``rlref list`` lists the registry.
 
 ``rlref starter [NAMES ...] -o FILE`` writes a student template (.py or .ipynb) of the
 graded functions. ``rlref grade SUBMISSION [--only NAMES] [--json results.json] [--seed N]
@@ -27,7 +28,7 @@ from typing import Any
 
 from . import all_theorems, get, ids, run_theorem
 from .grader.sandbox import DEADLINE, LOAD_LIMIT
-from .runner import PROFILES, CheckResult
+from .runner import DEFAULT_SHRINK_LIMIT, PROFILES, CheckResult
 
 
 def _load_module(path: str) -> ModuleType:
@@ -75,6 +76,10 @@ def _table(results: list[CheckResult]) -> str:
 
 
 def _check(args: argparse.Namespace) -> int:
+    for option, value in (("--time-limit", args.time_limit), ("--shrink-limit", args.shrink_limit)):
+        if value is not None and not value > 0:
+            print(f"rlref: {option} must be positive (inf for no limit)", file=sys.stderr)
+            return 2
     for theorem_id in args.only or []:
         try:
             get(theorem_id)
@@ -86,7 +91,13 @@ def _check(args: argparse.Namespace) -> int:
     results = []
     for theorem_id in chosen:
         result = run_theorem(
-            theorem_id, impl, max_examples=args.examples, profile=args.profile, seed_value=args.seed
+            theorem_id,
+            impl,
+            max_examples=args.examples,
+            profile=args.profile,
+            seed_value=args.seed,
+            time_limit=args.time_limit,
+            shrink_limit=args.shrink_limit,
         )
         results.append(result)
         if args.verbose:
@@ -206,6 +217,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--impl",
         metavar="FILE.py",
         help="check the functions this file defines instead of the reference's",
+    )
+    check.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wall-clock seconds each theorem may run, shrinking included; a theorem that reaches it "
+        "fails, showing the example that was running or the smallest failing one found by then "
+        "(default: 1 s per example, at least 60 s: 60 s for ci, 1000 s for thorough; inf: no limit)",
+    )
+    check.add_argument(
+        "--shrink-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="seconds a failing theorem may spend shrinking its counterexample, within the time "
+        f"limit (default {DEFAULT_SHRINK_LIMIT:g})",
     )
     check.add_argument("-v", "--verbose", action="store_true", help="report each theorem as it ends")
     check.set_defaults(func=_check)

@@ -1,0 +1,141 @@
+"""The mutation driver (``make mutate``) runs, for a mutant of a module, what judges that module.
+
+If the mapping from a module of ``reference/`` to its theorems and test files were wrong, a
+mutant would be run against checks that never call the mutated code, and survive for that
+reason alone, or a module would be left unjudged without anyone noticing. These tests are
+fast: they read the registry and the test files, and run nothing under cosmic-ray (one runs
+the theorem command once, on the unmutated reference).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import reference
+import theory
+from theory.grader.grading import GRADED
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tools.mutate import __main__ as driver  # noqa: E402
+from tools.mutate import targets  # noqa: E402
+
+MODULES = targets.reference_modules()
+
+
+def test_every_module_of_reference_is_a_target() -> None:
+    on_disk = {
+        p.relative_to(ROOT).as_posix() for p in (ROOT / "reference").rglob("*.py") if p.name != "__init__.py"
+    }
+    assert set(MODULES) == on_disk
+
+
+def test_a_function_maps_to_the_module_that_defines_it() -> None:
+    assert targets.module_of("bellman_optimality_backup") == "reference/bellman.py"
+    assert targets.module_of("value_iteration") == "reference/planning.py"
+    assert targets.module_of("TabularMDP") == "reference/mdp.py"
+    assert targets.module_name("reference/envs/tabular.py") == "reference.envs.tabular"
+
+
+def test_every_module_with_judged_or_graded_functions_maps_to_its_theorems() -> None:
+    judged = {name for thm in theory.all_theorems() for name in thm.uses} | set(GRADED)
+    modules = {targets.module_of(name) for name in judged if hasattr(reference, name)}
+    assert "reference/bellman.py" in modules and "reference/exploration.py" in modules
+    for module in modules:
+        ids = targets.theorems_for(module)
+        assert ids, f"no theorem judges a function of {module}"
+        defined = set(targets.defined_names(module))
+        for theorem_id in ids:
+            assert set(theory.get(theorem_id).uses) & defined, f"{theorem_id} names no function of {module}"
+
+
+def test_every_theorem_is_run_for_the_modules_of_the_functions_it_names() -> None:
+    for thm in theory.all_theorems():
+        for name in thm.uses:
+            assert thm.id in targets.theorems_for(targets.module_of(name)), (thm.id, name)
+
+
+@pytest.mark.parametrize("module", MODULES)
+def test_every_module_has_test_files_that_exist_and_judge(module: str) -> None:
+    chosen = targets.pytest_targets(module)
+    assert chosen, f"no test judges {module}"
+    for target in chosen:
+        file = target.split("::")[0]
+        assert (ROOT / file).is_file(), target
+        assert Path(file).name not in targets.NOT_JUDGING, target
+
+
+def test_the_own_test_file_and_the_theorems_come_first() -> None:
+    chosen = targets.pytest_targets("reference/exploration.py")
+    assert chosen[0] == "tests/test_exploration.py"
+    nodes = [t for t in chosen if "::" in t]
+    assert chosen[1 : 1 + len(nodes)] == nodes
+    assert {n.split("[")[1].rstrip("]") for n in nodes} == set(
+        targets.theorems_for("reference/exploration.py")
+    )
+
+
+def test_the_theorem_node_ids_match_the_parametrization_of_test_theorems() -> None:
+    source = (ROOT / "tests" / "test_theorems.py").read_text()
+    assert re.search(
+        r"ids=\[t\.id for t in THEOREMS\]\)\s*\ndef test_theorem_holds_for_the_reference\(", source
+    )
+
+
+def test_the_configs_parse_and_every_equivalent_mutant_has_a_reason() -> None:
+    config = driver.tomllib.loads((ROOT / "tools" / "mutate" / "cosmic-ray.toml").read_text())["cosmic-ray"]
+    assert config["distributor"]["name"] == "local"
+    for pattern in config["filters"]["operators-filter"]["exclude-operators"]:
+        re.compile(pattern)
+    for entry in driver.load_equivalents():
+        assert entry["module"] in MODULES and entry["reason"].strip()
+        source = (ROOT / entry["module"]).read_text()
+        assert entry["original"] in source, f"stale entry, the line is gone: {entry['original']!r}"
+
+
+def test_the_sample_is_seeded_and_the_same_for_both_suites() -> None:
+    pending = [(("core/NumberReplacer", i), f"job{i}") for i in range(100)]
+    a = driver.choose(pending, 10, "0:reference/bellman.py")
+    assert len(a) == 10 and a == driver.choose(list(reversed(pending)), 10, "0:reference/bellman.py")
+    assert len(driver.choose(pending, 0.25, "0:x")) == 25
+    assert len(driver.choose(pending, None, "0:x")) == 100
+
+
+def test_a_diff_gives_the_changed_lines_and_a_verdict_its_killer() -> None:
+    diff = (
+        "--- mutation diff ---\n--- areference/bellman.py\n+++ breference/bellman.py\n"
+        "@@ -1 +1 @@\n-    x = a + b\n+    x = a - b\n"
+    )
+    assert driver.changed_lines(diff) == ("x = a + b", "x = a - b")
+    output = "....\nFAILED tests/test_mdp.py::test_x - AssertionError\n1 failed"
+    assert driver.verdict(output).startswith("FAILED tests/test_mdp.py::test_x")
+    assert driver.verdict("timeout") == "cosmic-ray's timeout"
+
+
+def test_the_theorem_command_passes_on_the_reference_and_records_what_it_calls(tmp_path: Path) -> None:
+    # In a subprocess, as cosmic-ray runs it (it also skips importing the whole project).
+    reached = tmp_path / "reached.json"
+    command = [
+        sys.executable,
+        "-m",
+        "tools.mutate.run_theorems",
+        "reference/exploration.py",
+        "--examples",
+        "3",
+    ]
+    done = subprocess.run(
+        [*command, f"--reached={reached}"], cwd=ROOT, capture_output=True, text=True, timeout=120, check=False
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert done.stdout.startswith("SURVIVED 3 theorems")
+    first_lines = json.loads(reached.read_text())
+    source = (ROOT / "reference" / "exploration.py").read_text().splitlines()
+    assert any(source[n - 1].startswith("def epsilon_greedy_probs(") for n in first_lines)
+    assert not any(source[n - 1].startswith("def linear_schedule(") for n in first_lines)

@@ -1,0 +1,1 @@
+"""Developer tools of rlref (not installed): mutation testing in :mod:`tools.mutate`."""

@@ -1,0 +1,501 @@
+"""Mutation testing of ``reference/`` (``make mutate``): are the bugs one can plant caught?
+
+cosmic-ray 8.7 plants one small change (a *mutant*) at a time in a module of ``reference/``
+and runs a test command: the mutant is *killed* if the command fails and *survives* if it
+passes. This driver runs two suites against the same mutants, separately:
+
+- ``theorems``: the registry's theorems that judge the mutated module, run as ``rlref check``
+  runs them, with few examples and a time limit each (:mod:`tools.mutate.run_theorems`);
+- ``tests``: pytest on the test files that name the module's functions, and on the
+  Hypothesis runs of its theorems (:func:`tools.mutate.targets.pytest_targets`), stopping
+  at the first failure;
+
+and prints, per module and suite, how many mutants were killed, the survivors (as diffs),
+the equivalent mutants (``tools/mutate/equivalent.toml``, each with its reason) and the kill
+rate of the non-equivalent ones; ``build/mutate/report.md`` and ``report.json`` keep them.
+For the theorems, survivors in functions that no theorem of the module ever calls (found by
+profiling the unmutated run) are listed apart, with the kill rate in the code they do call:
+a function no theorem runs is another gap than a bug the theorems run past.
+
+How it stays affordable on two shared cores:
+
+- a session per module and suite, since cosmic-ray does not tell the test command which
+  module it mutated; each mutant runs only what judges its module;
+- the theorems run with 20 examples, a fixed seed, no shrinking and a 10 s limit each (a
+  mutant that loops fails at the limit); pytest runs with ``-x`` and a fixed Hypothesis seed;
+- operators whose mutants are only type errors are filtered out (``cosmic-ray.toml``);
+- ``--sample`` runs a random subset of each module's mutants (the same for both suites),
+  ``--modules`` some modules, ``--suites`` one suite.
+
+cosmic-ray mutates files in place, so everything runs in a copy of the project
+(``build/mutate/tree``): the working tree, which others edit, is never touched.
+
+Options (``make mutate`` passes the ``MUTATE_*`` variables of the same names)::
+
+  --modules PATH ...   MUTATE_MODULES     modules to mutate (default: every module of reference/)
+  --suites NAME ...    MUTATE_SUITES      theorems and/or tests (default: both)
+  --sample N           MUTATE_SAMPLE      mutants per module: a count, or a fraction below 1 (default: all)
+  --seed N             MUTATE_SEED        seed of the sample (default 0)
+  --examples N         MUTATE_EXAMPLES    examples per theorem (default 20)
+  --time-limit S       MUTATE_TIME_LIMIT  seconds per theorem (default 10)
+  --out DIR                               sessions, configs and reports (default build/mutate)
+  --resume                                go on with the sessions of an interrupted run (of
+                                          the same source: mutants are positions in it)
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import os
+import random
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from .targets import ROOT, pytest_targets, reference_modules, theorems_for
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: cosmic-ray depends on toml
+    import toml as tomllib  # type: ignore[no-redef]
+
+HERE = Path(__file__).resolve().parent
+BIN = Path(sys.executable).parent
+COPIED = ("reference", "theory", "tests", "tools", "pyproject.toml")
+SUITES = ("theorems", "tests")
+NOT_SAMPLED = "not sampled"
+
+
+@dataclass
+class Mutant:
+    """One mutant of a session and what became of it."""
+
+    module: str
+    operator: str
+    occurrence: int
+    line: int
+    function: str | None  # the innermost function, as cosmic-ray names it
+    outcome: str  # killed, survived, equivalent, filtered, not sampled, error, pending
+    original: str = ""
+    mutated: str = ""
+    output: str = ""  # the test command's verdict line (which theorem or test killed it)
+    reason: str = ""  # why it is equivalent
+    scope: str = ""  # the top-level function or class of the module the mutant is in
+
+
+@dataclass
+class SessionResult:
+    suite: str
+    module: str
+    mutants: list[Mutant] = field(default_factory=list)
+    seconds: float = 0.0  # the time cosmic-ray exec took
+    baseline_seconds: float = 0.0
+    note: str = ""  # why the session did not run, if it did not
+    unreached: list[str] = field(default_factory=list)  # top-level scopes the theorems never call
+
+    def count(self, *outcomes: str) -> int:
+        return sum(m.outcome in outcomes for m in self.mutants)
+
+    @property
+    def ran(self) -> int:
+        return self.count("killed", "survived", "equivalent", "error")
+
+    @property
+    def kill_rate(self) -> float | None:
+        judged = self.count("killed", "survived")
+        return self.count("killed") / judged if judged else None
+
+
+# ------------------------------------------------------------------------------ set-up
+def copy_project(out: Path) -> Path:
+    """A fresh copy of the project in ``out/tree``, without caches, for cosmic-ray to mutate."""
+    tree = out / "tree"
+    if tree.exists():
+        shutil.rmtree(tree)
+    tree.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", ".pytest_cache")
+    for name in COPIED:
+        source = ROOT / name
+        if source.is_dir():
+            shutil.copytree(source, tree / name, ignore=ignore)
+        else:
+            shutil.copy2(source, tree / name)
+    return tree
+
+
+def environment(tree: Path) -> dict[str, str]:
+    """The test commands import the copy (``PYTHONPATH`` comes before the editable install)."""
+    env = dict(os.environ)
+    env.update(
+        PYTHONPATH=str(tree),
+        PYTHONDONTWRITEBYTECODE="1",  # a mutant and its original can share an mtime
+        HYPOTHESIS_PROFILE="ci",
+        OMP_NUM_THREADS="1",
+        OPENBLAS_NUM_THREADS="1",
+        MKL_NUM_THREADS="1",
+    )
+    return env
+
+
+def test_command(suite: str, module: str, args: argparse.Namespace) -> list[str] | None:
+    """The command that judges a mutant of ``module`` in ``suite``; None if nothing judges it."""
+    if suite == "theorems":
+        if not theorems_for(module):
+            return None
+        return [
+            sys.executable,
+            "-m",
+            "tools.mutate.run_theorems",
+            module,
+            f"--examples={args.examples}",
+            f"--time-limit={args.time_limit:g}",
+        ]
+    targets = pytest_targets(module)
+    if not targets:
+        return None
+    pytest = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "no:xdist"]
+    return [*pytest, "-m", "not book", "--hypothesis-seed=0", *targets]
+
+
+def session_timeout(suite: str, module: str, baseline: float, args: argparse.Namespace) -> float:
+    """cosmic-ray's limit per mutant: a backstop, above what a slow but finite mutant takes."""
+    if suite == "theorems":
+        return 30.0 + len(theorems_for(module)) * (args.time_limit + 2.0)
+    return 60.0 + 3.0 * baseline
+
+
+def cosmic_ray(tool: str, *arguments: str, tree: Path, env: dict[str, str]) -> None:
+    subprocess.run([str(BIN / tool), *arguments], cwd=tree, env=env, check=True)
+
+
+# ------------------------------------------------------------------------------ one session
+def run_session(
+    suite: str, module: str, tree: Path, env: dict[str, str], args: argparse.Namespace
+) -> SessionResult:
+    """Init, filter, sample and execute the cosmic-ray session of one module and suite."""
+    from cosmic_ray.config import load_config, serialize_config
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import WorkerOutcome, WorkResult
+
+    result = SessionResult(suite, module)
+    command = test_command(suite, module, args)
+    if command is None:
+        result.note = "nothing judges this module"
+        return result
+    stem = module.removesuffix(".py").replace("/", ".")
+    config_file = args.out / suite / f"{stem}.toml"
+    session = args.out / suite / f"{stem}.sqlite"
+    config_file.parent.mkdir(parents=True, exist_ok=True)
+
+    resume = args.resume and session.exists()
+    reached = args.out / suite / f"{stem}.reached.json"
+    baseline = [*command, f"--reached={reached}"] if suite == "theorems" else command
+    start = time.perf_counter()
+    done = subprocess.run(baseline, cwd=tree, env=env, capture_output=True, text=True, check=False)
+    result.baseline_seconds = time.perf_counter() - start
+    if done.returncode != 0:
+        result.note = f"the unmutated baseline fails, so its mutants say nothing:\n{done.stdout[-2000:]}"
+        return result
+    if suite == "theorems":
+        first_lines = json.loads(reached.read_text())
+        scopes = top_level_scopes((tree / module).read_text(encoding="utf-8"))
+        result.unreached = [n for a, b, n in scopes if not any(a <= line <= b for line in first_lines)]
+
+    config = load_config(str(HERE / "cosmic-ray.toml"))
+    config["module-path"] = module
+    config["test-command"] = shlex.join(command)
+    config["timeout"] = session_timeout(suite, module, result.baseline_seconds, args)
+    config_file.write_text(serialize_config(config))
+    if not resume:
+        cosmic_ray("cosmic-ray", "init", str(config_file), str(session), "--force", tree=tree, env=env)
+        cosmic_ray("cr-filter-operators", str(session), str(config_file), tree=tree, env=env)
+        with use_db(str(session), WorkDB.Mode.open) as db:
+            pending = sorted(
+                ((m.operator_name, m.occurrence), item.job_id)
+                for item in db.pending_work_items
+                for m in item.mutations
+            )
+            chosen = choose(pending, args.sample, f"{args.seed}:{module}")
+            skipped = [job for key, job in pending if key not in chosen]
+            if skipped:
+                db.set_multiple_results(
+                    skipped, WorkResult(output=NOT_SAMPLED, worker_outcome=WorkerOutcome.SKIPPED)
+                )
+    with use_db(str(session), WorkDB.Mode.open) as db:
+        todo = len(db.pending_work_items)
+    print(
+        f"[{suite}] {module}: {todo} mutants to run, the baseline took {result.baseline_seconds:.1f} s "
+        f"(about {todo * (result.baseline_seconds + 1) / 60:.0f} min if each took as long)",
+        flush=True,
+    )
+    start = time.perf_counter()
+    cosmic_ray("cosmic-ray", "exec", str(config_file), str(session), tree=tree, env=env)
+    # The time of every exec of this session, an interrupted one's included (for s/mutant).
+    clock = session.with_suffix(".seconds")
+    before = float(clock.read_text()) if resume and clock.exists() else 0.0
+    result.seconds = before + time.perf_counter() - start
+    clock.write_text(f"{result.seconds}\n")
+    result.mutants = collect(session, tree)
+    return result
+
+
+def choose(
+    pending: list[tuple[tuple[str, int], str]], sample: float | None, seed: str
+) -> set[tuple[str, int]]:
+    """The mutants (operator, occurrence) to run: all, or a seeded random sample.
+
+    The sample depends only on the seed, the module and the mutants, so both suites run the
+    same mutants of a module, and a rerun the same ones.
+    """
+    keys = sorted({key for key, _ in pending})
+    if sample is None:
+        return set(keys)
+    k = round(sample * len(keys)) if sample < 1 else int(sample)
+    return set(random.Random(seed).sample(keys, min(k, len(keys))))
+
+
+def top_level_scopes(source: str) -> list[tuple[int, int, str]]:
+    """(first line, last line, name) of each top-level function and class of a module."""
+    nodes = ast.parse(source).body
+    defs = (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)
+    return [
+        (n.lineno - len(n.decorator_list), n.end_lineno or n.lineno, n.name)
+        for n in nodes
+        if isinstance(n, defs)
+    ]
+
+
+def collect(session: Path, tree: Path) -> list[Mutant]:
+    """Every mutant of a session, with its outcome, location, scope and changed lines."""
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome
+
+    mutants = []
+    scopes: dict[str, list[tuple[int, int, str]]] = {}
+    with use_db(str(session), WorkDB.Mode.open) as db:
+        results = dict(db.results)
+        for item in db.work_items:
+            (spec,) = item.mutations
+            res = results.get(item.job_id)
+            module = spec.module_path.as_posix()
+            if module not in scopes:
+                scopes[module] = top_level_scopes((tree / module).read_text(encoding="utf-8"))
+            line = spec.start_pos[0]
+            scope = next((name for first, last, name in scopes[module] if first <= line <= last), "")
+            mutant = Mutant(
+                spec.module_path.as_posix(),
+                spec.operator_name.removeprefix("core/"),
+                spec.occurrence,
+                spec.start_pos[0],
+                spec.definition_name,
+                "pending",
+                scope=scope,
+            )
+            if res is None:
+                pass
+            elif res.worker_outcome == WorkerOutcome.SKIPPED:
+                mutant.outcome = NOT_SAMPLED if res.output == NOT_SAMPLED else "filtered"
+            elif res.worker_outcome == WorkerOutcome.NORMAL and res.test_outcome != TestOutcome.INCOMPETENT:
+                mutant.outcome = "killed" if res.test_outcome == TestOutcome.KILLED else "survived"
+                mutant.original, mutant.mutated = changed_lines(res.diff or "")
+                mutant.output = verdict(res.output or "")
+            elif res.worker_outcome == WorkerOutcome.NO_TEST:
+                mutant.outcome = "filtered"
+            else:
+                mutant.outcome = "error"
+                mutant.output = (res.output or "")[-500:]
+            mutants.append(mutant)
+    return sorted(mutants, key=lambda m: (m.line, m.operator, m.occurrence))
+
+
+def changed_lines(diff: str) -> tuple[str, str]:
+    """The code lines a unified diff removes and adds, stripped (blank and comment lines aside)."""
+    lines = diff.splitlines()
+
+    def code(prefix: str, header: str) -> str:
+        changed = (s[1:].strip() for s in lines if s.startswith(prefix) and not s.startswith(header))
+        return "\n".join(c for c in changed if c and not c.startswith("#"))
+
+    return code("-", "---"), code("+", "+++")
+
+
+def verdict(output: str) -> str:
+    """The line of a test command's output that says what killed the mutant."""
+    if output == "timeout":
+        return "cosmic-ray's timeout"
+    for line in output.splitlines():
+        if line.startswith(("KILLED by", "FAILED ", "ERROR ")):
+            return line[:300]
+    return ""
+
+
+# ------------------------------------------------------------------------------ equivalents
+def load_equivalents(path: Path = HERE / "equivalent.toml") -> list[dict[str, str]]:
+    entries = tomllib.loads(path.read_text(encoding="utf-8")).get("equivalent", [])
+    for entry in entries:
+        missing = {"module", "original", "mutated", "reason"} - set(entry)
+        if missing:
+            raise SystemExit(f"{path}: an entry lacks {sorted(missing)}: {entry}")
+    return list(entries)
+
+
+def mark_equivalents(results: list[SessionResult], entries: list[dict[str, str]]) -> list[Mutant]:
+    """Survivors listed as equivalent become "equivalent"; listed mutants that were killed are returned."""
+    index = {(e["module"], e["original"].strip(), e["mutated"].strip()): e["reason"] for e in entries}
+    wrongly_listed = []
+    for result in results:
+        for m in result.mutants:
+            reason = index.get((m.module, m.original, m.mutated))
+            if reason is None:
+                continue
+            m.reason = reason
+            if m.outcome == "survived":
+                m.outcome = "equivalent"
+            elif m.outcome == "killed":
+                wrongly_listed.append(m)
+    return wrongly_listed
+
+
+# ------------------------------------------------------------------------------ report
+def report(results: list[SessionResult], wrongly_listed: list[Mutant], args: argparse.Namespace) -> str:
+    lines = ["# Mutation testing of reference/", ""]
+    lines.append(
+        f"Options: examples per theorem {args.examples}, time limit {args.time_limit:g} s per theorem, "
+        f"sample {'all' if args.sample is None else f'{args.sample:g}'} (seed {args.seed})."
+    )
+    for suite in args.suites:
+        rows = [r for r in results if r.suite == suite]
+        if not rows:
+            continue
+        title = "the theorems (rlref check)" if suite == "theorems" else "the tests (pytest)"
+        lines += ["", f"## Against {title}", ""]
+        columns = (
+            "module mutants filtered not-sampled run killed survived equivalent kill-rate s/mutant".split()
+        )
+        lines += [
+            "| " + " | ".join(c.replace("-", " ") for c in columns) + " |",
+            "|" + " --- |" * len(columns),
+        ]
+        for r in rows:
+            rate = f"{100 * r.kill_rate:.0f}%" if r.kill_rate is not None else "-"
+            per = f"{r.seconds / r.ran:.1f}" if r.ran else "-"
+            lines.append(
+                f"| {r.module} | {len(r.mutants)} | {r.count('filtered')} | {r.count(NOT_SAMPLED)} | {r.ran} "
+                f"| {r.count('killed')} | {r.count('survived')} | {r.count('equivalent')} | {rate} | {per} |"
+            )
+        killed = sum(r.count("killed") for r in rows)
+        judged = killed + sum(r.count("survived") for r in rows)
+        total = f"{100 * killed / judged:.1f}%" if judged else "-"
+        lines += ["", f"Kill rate of the non-equivalent mutants run: {killed}/{judged} = {total}."]
+        for r in rows:
+            if r.note:
+                lines += ["", f"{r.module}: {r.note}"]
+            errors = [m for m in r.mutants if m.outcome == "error"]
+            survivors = [m for m in r.mutants if m.outcome == "survived"]
+            outside = [m for m in survivors if m.scope in r.unreached]
+            if survivors:
+                lines += ["", f"### Survivors in {r.module} ({suite})", ""]
+                lines += [describe(m) for m in survivors if m not in outside]
+            if outside:
+                killed_run = sum(m.outcome == "killed" and m.scope not in r.unreached for m in r.mutants)
+                judged_run = killed_run + len(survivors) - len(outside)
+                lines += [
+                    "",
+                    f"{len(outside)} more survive in code of {r.module} that its theorems never call "
+                    f"({', '.join(sorted({m.scope for m in outside}))}); in the code they call the kill "
+                    f"rate is {killed_run}/{judged_run}"
+                    + (f" = {100 * killed_run / judged_run:.0f}%:" if judged_run else ":"),
+                    "",
+                ]
+                lines += [describe(m) for m in outside]
+            if errors:
+                lines += ["", f"### Errors in {r.module} ({suite}): cosmic-ray could not run these", ""]
+                lines += [describe(m) + f"\n      {m.output}" for m in errors]
+    equivalent = {
+        (m.module, m.line, m.original, m.mutated): m for r in results for m in r.mutants if m.reason
+    }
+    if equivalent:
+        lines += ["", "## Equivalent mutants (tools/mutate/equivalent.toml)", ""]
+        lines += [describe(m) + f"\n      because {m.reason}" for m in equivalent.values()]
+    if wrongly_listed:
+        lines += ["", "## Listed as equivalent, but killed: fix tools/mutate/equivalent.toml", ""]
+        lines += [describe(m) + f"\n      killed: {m.output}" for m in wrongly_listed]
+    return "\n".join(lines) + "\n"
+
+
+def describe(m: Mutant) -> str:
+    name = m.scope + (f".{m.function}" if m.function and m.function != m.scope else "")
+    where = f"{m.module}:{m.line}" + (f" in {name}" if name else "")
+    return (
+        f"- {where} ({m.operator} #{m.occurrence})\n      - {m.original}\n      + {m.mutated or '(removed)'}"
+    )
+
+
+# ------------------------------------------------------------------------------ main
+def parse_out(argv: list[str] | None) -> Path:
+    """Only ``--out``, which is needed before anything is imported."""
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--out", type=Path, default=ROOT / "build" / "mutate")
+    known, _ = parser.parse_known_args(argv)
+    return Path(known.out).resolve()
+
+
+def parse(argv: list[str] | None) -> argparse.Namespace:
+    """The options, each defaulting to its ``MUTATE_*`` variable (argparse converts string defaults)."""
+    env = os.environ.get
+    parser = argparse.ArgumentParser(prog="python -m tools.mutate", description=__doc__.splitlines()[0])
+    parser.add_argument("--modules", nargs="+", default=(env("MUTATE_MODULES") or "").split() or None)
+    parser.add_argument("--suites", nargs="+", choices=SUITES, default=(env("MUTATE_SUITES") or "").split())
+    parser.add_argument("--sample", type=float, default=env("MUTATE_SAMPLE") or None)
+    parser.add_argument("--seed", type=int, default=env("MUTATE_SEED") or "0")
+    parser.add_argument("--examples", type=int, default=env("MUTATE_EXAMPLES") or "20")
+    parser.add_argument("--time-limit", type=float, default=env("MUTATE_TIME_LIMIT") or "10")
+    parser.add_argument("--out", type=Path, default=ROOT / "build" / "mutate")
+    parser.add_argument("--resume", action="store_true")
+    args = parser.parse_args(argv)
+    known = reference_modules()
+    args.modules = args.modules or known
+    args.suites = args.suites or list(SUITES)
+    if not set(args.suites) <= set(SUITES):
+        parser.error(f"suites are {' and '.join(SUITES)}, not {args.suites}")
+    unknown = [m for m in args.modules if m not in known]
+    if unknown:
+        parser.error(f"not modules of reference/: {unknown}; they are {known}")
+    if args.sample is not None and not args.sample > 0:
+        parser.error("--sample must be positive")
+    args.out = args.out.resolve()
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    out = parse_out(argv)
+    tree = copy_project(out)
+    # From here on this process, like the test commands, imports the copy: the mapping of
+    # modules to theorems and tests is the copy's, whatever others edit meanwhile.
+    sys.path.insert(0, str(tree))
+    args = parse(argv)
+    entries = load_equivalents()
+    env = environment(tree)
+    results = []
+    start = time.perf_counter()
+    for module in args.modules:
+        for suite in args.suites:
+            results.append(run_session(suite, module, tree, env, args))
+    wrongly_listed = mark_equivalents(results, entries)
+    text = report(results, wrongly_listed, args)
+    (args.out / "report.md").write_text(text, encoding="utf-8")
+    data = [asdict(r) | {"kill_rate": r.kill_rate, "ran": r.ran} for r in results]
+    (args.out / "report.json").write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    print(text)
+    print(f"({time.perf_counter() - start:.0f} s; the report is in {args.out / 'report.md'} and report.json)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
