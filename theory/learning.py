@@ -1173,6 +1173,30 @@ def _check_control_bound(
         )
 
 
+def _check_control_converges(
+    ex: dict[str, Any], impl: Any, name: str, n: int, epsilon: Any, error_bound: Any
+) -> None:
+    """Run ``impl.<name>`` on a tagged chain for ``n`` episodes with step size 1/N(s, a), read
+    its transitions back from the result, and check |Q - Q*| <= ``error_bound(env, transitions, Q0)``."""
+    env = _chain_env(ex)
+    S, A = env.P.shape[:2]
+    res = call(
+        impl,
+        name,
+        env,
+        n,
+        np.random.default_rng(ex["seed"]),
+        alpha=ref.inverse_schedule(),
+        epsilon=epsilon,
+        gamma=ex["gamma"],
+        Q0=ex["Q0"].copy(),
+    )
+    Q = matrix(_field(res, "Q", f"{name}(...)"), (S, A), f"{name}(...).Q")
+    transitions = _chain_transitions(ex, env, res, n, f"{name}(...)")
+    B = error_bound(env, transitions, ex["Q0"])
+    _check_control_bound(name, Q, _optimal_q(env, ex["gamma"]), B, env.terminal, n)
+
+
 @theorem(
     id="q-learning-converges",
     title="Q-learning with Robbins-Monro step sizes converges to the optimal action values",
@@ -1194,24 +1218,9 @@ episode's reward sum identifies its actions and outcomes). The check runs 300 ep
     chapter="td-control",
 )
 def check_q_learning_converges(ex: dict[str, Any], impl: Any) -> None:
-    env = _chain_env(ex)
-    S, A = env.P.shape[:2]
-    n = CONVERGENCE_EPISODES
-    res = call(
-        impl,
-        "q_learning",
-        env,
-        n,
-        np.random.default_rng(ex["seed"]),
-        alpha=ref.inverse_schedule(),
-        epsilon=ex["epsilon"],
-        gamma=ex["gamma"],
-        Q0=ex["Q0"].copy(),
+    _check_control_converges(
+        ex, impl, "q_learning", CONVERGENCE_EPISODES, ex["epsilon"], q_learning_error_bound
     )
-    Q = matrix(_field(res, "Q", "q_learning(...)"), (S, A), "q_learning(...).Q")
-    transitions = _chain_transitions(ex, env, res, n, "q_learning(...)")
-    B = q_learning_error_bound(env, transitions, ex["Q0"])
-    _check_control_bound("q_learning", Q, _optimal_q(env, ex["gamma"]), B, env.terminal, n)
 
 
 @st.composite
@@ -1242,24 +1251,8 @@ tends to $0$ under GLIE, so $Q \to Q^*$. The check runs 300 episodes.
     chapter="td-control",
 )
 def check_sarsa_converges(ex: dict[str, Any], impl: Any) -> None:
-    env = _chain_env(ex)
-    S, A = env.P.shape[:2]
-    n = CONVERGENCE_EPISODES
-    res = call(
-        impl,
-        "sarsa",
-        env,
-        n,
-        np.random.default_rng(ex["seed"]),
-        alpha=ref.inverse_schedule(),
-        epsilon=ref.inverse_schedule(ex["epsilon_scale"], ex["epsilon_offset"]),
-        gamma=ex["gamma"],
-        Q0=ex["Q0"].copy(),
-    )
-    Q = matrix(_field(res, "Q", "sarsa(...)"), (S, A), "sarsa(...).Q")
-    transitions = _chain_transitions(ex, env, res, n, "sarsa(...)")
-    B = sarsa_error_bound(env, transitions, ex["Q0"])
-    _check_control_bound("sarsa", Q, _optimal_q(env, ex["gamma"]), B, env.terminal, n)
+    epsilon = ref.inverse_schedule(ex["epsilon_scale"], ex["epsilon_offset"])  # GLIE
+    _check_control_converges(ex, impl, "sarsa", CONVERGENCE_EPISODES, epsilon, sarsa_error_bound)
 
 
 # ---------------------------------------------------------------------------- maximization bias
@@ -1536,21 +1529,6 @@ $B = O\big(\sqrt{\log N(s,a) / N(s,a)}\big)$, so $Q \to Q^*$. The check runs 100
     chapter="double-q",
 )
 def check_double_q_learning_converges(ex: dict[str, Any], impl: Any) -> None:
-    env = _chain_env(ex)
-    S, A = env.P.shape[:2]
-    n = DOUBLE_Q_EPISODES
-    res = call(
-        impl,
-        "double_q_learning",
-        env,
-        n,
-        np.random.default_rng(ex["seed"]),
-        alpha=ref.inverse_schedule(),
-        epsilon=ex["epsilon"],
-        gamma=ex["gamma"],
-        Q0=ex["Q0"].copy(),
+    _check_control_converges(
+        ex, impl, "double_q_learning", DOUBLE_Q_EPISODES, ex["epsilon"], double_q_error_bound
     )
-    Q = matrix(_field(res, "Q", "double_q_learning(...)"), (S, A), "double_q_learning(...).Q")
-    transitions = _chain_transitions(ex, env, res, n, "double_q_learning(...)")
-    B = double_q_error_bound(env, transitions, ex["Q0"])
-    _check_control_bound("double_q_learning", Q, _optimal_q(env, ex["gamma"]), B, env.terminal, n)
