@@ -121,11 +121,8 @@ def _render_value(value: Any, example: dict[str, Any], name: str | None = None) 
     return text
 
 
-def render_call(
-    name: str, args: Sequence[Any], kwargs: dict[str, Any], example: dict[str, Any], params: Sequence[str]
-) -> str:
-    """The call as Python, with the example's names for its arguments (``params``: the
-    function's parameter names, so that an argument is named by its own parameter first)."""
+def render_call(name: str, args: Sequence[Any], kwargs: dict[str, Any], example: dict[str, Any]) -> str:
+    params = [p for p in inspect.signature(getattr(ref, name)).parameters] if hasattr(ref, name) else []
     parts = [_render_value(a, example, params[i] if i < len(params) else None) for i, a in enumerate(args)]
     parts += [f"{k}={_render_value(v, example, k)}" for k, v in kwargs.items()]
     return f"{name}({', '.join(parts)})"
@@ -176,7 +173,7 @@ class _Proxy:
 
     def _call(self, *args: Any, **kwargs: Any) -> Any:
         name = self._graded.name
-        call = render_call(name, args, kwargs, self.example, self._params)
+        call = render_call(name, args, kwargs, self.example)
         self.last_call = call
         self.failure_kind = ""
         self.calls += 1
