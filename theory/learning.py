@@ -530,16 +530,13 @@ def mc_error_bound(
     return np.where(count > 0, radius, np.inf)
 
 
-def _control_bound_start(
-    env: TabularEnv, Q0: Any
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, np.ndarray]:
-    """What the control bounds start from: Q*, the spread of r + gamma V*(s') over the
-    successors of each (s, a), the cap on |Q - Q*|, the number of non-terminal entries, and
-    the initial error |Q0 - Q*| (0 at terminal states, which are never updated)."""
+def _control_bound(env: TabularEnv, transitions: list[Transition], Q0: Any, sarsa: bool) -> np.ndarray:
     S, A = env.P.shape[:2]
     terminal, g = env.terminal, float(env.gamma)
     Q_star = _optimal_q(env, g)
-    outcome = env.R_sas + g * Q_star.max(axis=1)[None, None, :]
+    V_star = Q_star.max(axis=1)
+    gap = V_star[:, None] - Q_star
+    outcome = env.R_sas + g * V_star[None, None, :]
     spread = np.zeros((S, A))
     for x in np.flatnonzero(~terminal):
         for b in range(A):
@@ -548,14 +545,7 @@ def _control_bound_start(
     reach = (env.P > 0) & ~terminal[:, None, None]
     cap = _value_cap(env.R_sas[reach], Q0[~terminal], g) + np.abs(Q_star)
     entries = max(int((~terminal).sum()) * A, 1)
-    return Q_star, spread, cap, entries, np.where(terminal[:, None], 0.0, np.abs(Q0 - Q_star))
-
-
-def _control_bound(env: TabularEnv, transitions: list[Transition], Q0: Any, sarsa: bool) -> np.ndarray:
-    S, A = env.P.shape[:2]
-    g = float(env.gamma)
-    Q_star, spread, cap, entries, B = _control_bound_start(env, Q0)
-    gap = Q_star.max(axis=1)[:, None] - Q_star
+    B = np.where(terminal[:, None], 0.0, np.abs(Q0 - Q_star))
     n, total = np.zeros((S, A), dtype=np.int64), np.zeros((S, A))
     for i, (s, a, _, s_next, done) in enumerate(transitions):
         n[s, a] += 1
@@ -587,9 +577,19 @@ def double_q_error_bound(env: TabularEnv, transitions: list[Transition], Q0: Any
     (a table's m >= l(n) updates average at most that), by induction over the transitions.
     """
     S, A = env.P.shape[:2]
-    g = float(env.gamma)
-    Q_star, spread, cap, entries, D = _control_bound_start(env, Q0)
+    terminal, g = env.terminal, float(env.gamma)
+    Q_star = _optimal_q(env, g)
     best = Q_star.argmax(axis=1)
+    outcome = env.R_sas + g * Q_star.max(axis=1)[None, None, :]
+    spread = np.zeros((S, A))
+    for x in np.flatnonzero(~terminal):
+        for b in range(A):
+            spread[x, b] = np.ptp(outcome[x, b][env.P[x, b] > 0])
+    Q0 = np.zeros((S, A)) if Q0 is None else np.asarray(Q0, dtype=float)
+    reach = (env.P > 0) & ~terminal[:, None, None]
+    cap = _value_cap(env.R_sas[reach], Q0[~terminal], g) + np.abs(Q_star)
+    entries = max(int((~terminal).sum()) * A, 1)
+    D = np.where(terminal[:, None], 0.0, np.abs(Q0 - Q_star))
     c: dict[tuple[int, int], list[float]] = {}
     for s, a, _, s_next, done in transitions:
         history = c.setdefault((s, a), [])
