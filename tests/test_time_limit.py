@@ -55,11 +55,44 @@ def hangs_catching_exceptions(mdp: Any, V: Any) -> Any:
             pass
 
 
-def slow_and_wrong(mdp: Any, V: Any) -> Any:
-    """BUG: the discount is missing, and every call takes 50 ms, so shrinking is slow."""
-    time.sleep(0.05)
+def missing_gamma(mdp: Any, V: Any) -> Any:
+    """BUG: the discount is missing."""
     PV = np.asarray(mdp.P_matrix @ V).reshape(mdp.n_states, mdp.n_actions)
     return (mdp.R + PV).max(axis=1)
+
+
+def slow_and_wrong(mdp: Any, V: Any) -> Any:
+    """BUG: the discount is missing, and every call takes 50 ms."""
+    time.sleep(0.05)
+    return missing_gamma(mdp, V)
+
+
+@pytest.fixture
+def fails_then_hangs(monkeypatch: pytest.MonkeyPatch) -> Any:
+    """A mutant (the discount missing) that answers at once until an example has failed,
+    and from then on takes 30 s per call.
+
+    So shrinking is slow by construction, whatever examples a seed draws: Hypothesis calls
+    the check at least once more after the first failure (to shrink, and to replay the
+    smallest failure), and that call can only end at a limit. (A mutant that is merely slow
+    on every call is not enough: how long shrinking takes depends on the drawn examples,
+    and with some draws it finishes inside any short limit.)
+    """
+    failed = threading.Event()
+    original = _Clock.failed
+
+    def failed_and_noted(self: _Clock) -> None:
+        failed.set()
+        original(self)
+
+    monkeypatch.setattr(_Clock, "failed", failed_and_noted)
+
+    def bug(mdp: Any, V: Any) -> Any:
+        if failed.is_set():
+            time.sleep(30)
+        return missing_gamma(mdp, V)
+
+    return bug
 
 
 def slow(mdp: Any, V: Any) -> Any:
@@ -100,9 +133,8 @@ def test_a_hanging_example_is_stopped_at_the_limit(bug: Any) -> None:
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
 
 
-def test_slow_shrinking_stops_at_the_limit_with_the_smallest_failure_so_far() -> None:
-    impl = overlay(bellman_optimality_backup=slow_and_wrong)
-    result, seconds = timed(impl, time_limit=2)
+def test_slow_shrinking_stops_at_the_limit_with_the_smallest_failure_so_far(fails_then_hangs: Any) -> None:
+    result, seconds = timed(overlay(bellman_optimality_backup=fails_then_hangs), time_limit=2)
     assert seconds < 2 + MARGIN, seconds
     assert result.status == "failed" and result.timed_out
     assert result.error is not None
@@ -111,13 +143,14 @@ def test_slow_shrinking_stops_at_the_limit_with_the_smallest_failure_so_far() ->
     assert result.counterexample is not None
     example = rebuild(result.counterexample)
     with pytest.raises(theory.TheoremViolation):
-        theory.get(THEOREM).check(example, impl)
+        theory.get(THEOREM).check(example, overlay(bellman_optimality_backup=missing_gamma))
     theory.get(THEOREM).check(example, ref)
 
 
-def test_the_shrink_limit_bounds_shrinking_within_a_longer_time_limit() -> None:
-    result, seconds = timed(overlay(bellman_optimality_backup=slow_and_wrong), time_limit=60, shrink_limit=1)
-    # Some examples pass before the first failure; then one second of shrinking at most.
+def test_the_shrink_limit_bounds_shrinking_within_a_longer_time_limit(fails_then_hangs: Any) -> None:
+    impl = overlay(bellman_optimality_backup=fails_then_hangs)
+    result, seconds = timed(impl, time_limit=60, shrink_limit=1)
+    # The first failure comes within a few examples; then one second of shrinking at most.
     assert seconds < 10, seconds
     assert result.status == "failed" and not result.timed_out
     assert result.error is not None and "shrink limit of 1 s" in result.error

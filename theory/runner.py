@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings
-from hypothesis.errors import HypothesisException
 
 import reference
 
@@ -326,23 +325,37 @@ def run_theorem(
             test()
         finally:
             alarm.close()
-    except TimeLimitReached:
+    except BaseException as exc:  # noqa: BLE001 (sorted below; anything else is re-raised)
+        if not _reached_limit(exc):
+            if not isinstance(exc, Exception):
+                raise
+            seconds = time.perf_counter() - clock.start
+            if failures:
+                example, err = failures[-1]
+                message = _describe(err)
+                source = example_source(example)
+            else:
+                message, source = _describe(exc), None
+            return CheckResult(thm.id, thm.title, "failed", calls, seconds, source, message)
         alarm.close()  # again, in case the alarm interrupted the first close
         seconds = time.perf_counter() - clock.start
         source, message, timed_out = _stopped(
             clock, failures, current, calls, time.perf_counter() - current_start
         )
         return CheckResult(thm.id, thm.title, "failed", calls, seconds, source, message, timed_out)
-    except (Exception, HypothesisException) as exc:
-        seconds = time.perf_counter() - clock.start
-        if failures:
-            example, err = failures[-1]
-            message = _describe(err)
-            source = example_source(example)
-        else:
-            message, source = _describe(exc), None
-        return CheckResult(thm.id, thm.title, "failed", calls, seconds, source, message)
     return CheckResult(thm.id, thm.title, "passed", calls, time.perf_counter() - clock.start)
+
+
+def _reached_limit(exc: BaseException) -> bool:
+    """Whether ``exc`` is the time limit, alone or among the failures of an exception group.
+
+    The alarm can go off while Hypothesis is formatting a failure it has found (printing an
+    array, say); Hypothesis then reports the limit as one more distinct failure, in a
+    ``BaseExceptionGroup`` beside the real one.
+    """
+    if isinstance(exc, TimeLimitReached):
+        return True
+    return any(_reached_limit(inner) for inner in getattr(exc, "exceptions", ()))
 
 
 def _stopped(
