@@ -251,3 +251,21 @@ def test_no_limit_means_no_alarm() -> None:
         assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
     finally:
         alarm.close()
+
+
+def test_the_limit_is_recognised_among_the_failures_of_an_exception_group() -> None:
+    # The alarm can go off while Hypothesis formats a failure it found; it then raises the
+    # limit and that failure together, in a group (seen with seed 0 of the shrinking test).
+    import builtins
+
+    from theory.runner import TimeLimitReached, _reached_limit
+
+    group_type = getattr(builtins, "BaseExceptionGroup", None)
+    if group_type is None:  # Python 3.10: Hypothesis uses the backport
+        group_type = pytest.importorskip("exceptiongroup").BaseExceptionGroup
+    violation = theory.TheoremViolation("violated")
+    assert _reached_limit(TimeLimitReached())
+    assert _reached_limit(group_type("two", [violation, TimeLimitReached()]))
+    assert _reached_limit(group_type("nested", [group_type("inner", [TimeLimitReached()])]))
+    assert not _reached_limit(group_type("one", [violation]))
+    assert not _reached_limit(violation)
