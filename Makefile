@@ -16,7 +16,7 @@ all: test
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[test,book]"
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[test,book,deep]"
 	touch $(STAMP)
 
 # MathJax 3 from the npm registry, served by the book itself (no CDN at read time).

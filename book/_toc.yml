@@ -20,6 +20,12 @@ parts:
       - file: continuous_state
       - file: fitted_value_iteration
       - file: linear_fa
+  - caption: Deep reinforcement learning
+    chapters:
+      - file: dqn
+  - caption: Planning by search
+    chapters:
+      - file: mcts
   - caption: For instructors
     chapters:
       - file: grading

@@ -3,7 +3,7 @@
 The public API is the names below; everything else is an implementation detail.
 """
 
-from . import bandits, continuous, exploration, features, learning, td
+from . import bandits, continuous, dqn, exploration, features, games, learning, mcts, replay, td
 
 # Each module's __all__ is part of the public API.
 from .bandits import *  # noqa: F403
@@ -17,9 +17,12 @@ from .bellman import (
 )
 from .builders import grid_world_mdp, random_sparse_mdp
 from .continuous import *  # noqa: F403
+from .dqn import *  # noqa: F403
 from .exploration import *  # noqa: F403
 from .features import *  # noqa: F403
+from .games import *  # noqa: F403
 from .learning import *  # noqa: F403
+from .mcts import *  # noqa: F403
 from .mdp import TabularMDP
 from .planning import (
     PlanningResult,
@@ -33,6 +36,7 @@ from .planning import (
     proper_policy,
     value_iteration,
 )
+from .replay import *  # noqa: F403
 from .td import *  # noqa: F403
 
 __all__ = [
@@ -57,5 +61,5 @@ __all__ = [
     "grid_world_mdp",
 ]
 
-for _module in (exploration, td, learning, bandits, continuous, features):
+for _module in (exploration, td, learning, bandits, continuous, features, dqn, replay, games, mcts):
     __all__ += _module.__all__

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
 
+import mcts_mutants
 import numpy as np
 import pytest
 
@@ -208,6 +209,81 @@ def nearest_vertex_floor(states: Any, low: Any, high: Any, resolution: Any) -> n
     return np.ravel_multi_index(tuple(c.T), tuple(res))
 
 
+# ---------------------------------------------------------------- deep Q-learning's array math
+# Plausible bugs, sharper than the generic perturbation (which these checks also catch).
+def dqn_targets_bootstrap_terminal(r_t: Any, discount_t: Any, q_t: Any) -> np.ndarray:
+    """BUG: r + max_a q_t, the discount (and so the terminal mask) dropped."""
+    return np.asarray(r_t, dtype=float) + np.asarray(q_t, dtype=float).max(axis=1)
+
+
+def double_dqn_target_selects(r_t: Any, discount_t: Any, q_t_target: Any, q_t_online: Any) -> np.ndarray:
+    """BUG: the target network selects the action as well as valuing it."""
+    return ref.dqn_targets(r_t, discount_t, q_t_target)
+
+
+def huber_loss_squared(delta: Any, kappa: float = 1.0) -> np.ndarray:
+    """BUG: the squared loss delta^2 / 2 everywhere (no linear tails)."""
+    return 0.5 * np.asarray(delta, dtype=float) ** 2
+
+
+def huber_grad_unclipped(delta: Any, kappa: float = 1.0) -> np.ndarray:
+    """BUG: the raw TD error, not clipped to [-kappa, kappa]."""
+    return np.array(delta, dtype=float)
+
+
+def dueling_q_naive_sum(v: Any, adv: Any, aggregator: str = "mean") -> np.ndarray:
+    """BUG: Q = V + A, no baseline subtracted."""
+    return np.asarray(v, dtype=float)[..., None] + np.asarray(adv, dtype=float)
+
+
+def polyak_update_swapped(target: Any, online: Any, tau: float) -> np.ndarray:
+    """BUG: tau weights the old target: tau theta^- + (1 - tau) theta."""
+    return ref.polyak_update(online, target, tau)
+
+
+def hard_update_every_step(target: Any, online: Any, step: int, period: int) -> np.ndarray:
+    """BUG: the period ignored, the target copied at every step."""
+    return np.array(online, dtype=float)
+
+
+def n_step_targets_across_ends(
+    r_t: Any, terminated_t: Any, truncated_t: Any, q_next_t: Any, gamma: float, n: int
+) -> np.ndarray:
+    """BUG: truncations ignored: the window runs on into the next episode."""
+    return ref.n_step_targets(r_t, terminated_t, np.zeros(len(r_t), dtype=bool), q_next_t, gamma, n)
+
+
+def per_probabilities_alpha_ignored(priorities: Any, alpha: float) -> np.ndarray:
+    """BUG: P(i) = p_i / sum_k p_k, alpha ignored."""
+    p = np.asarray(priorities, dtype=float)
+    return p / p.sum()
+
+
+def per_weights_unnormalized(probs: Any, beta: float) -> np.ndarray:
+    """BUG: (N P(i))^-beta, not divided by the maximum weight."""
+    P = np.asarray(probs, dtype=float)
+    return (P.size * P) ** -beta
+
+
+def categorical_projection_leaks(z: Any, p_t: Any, r_t: Any, discount_t: Any) -> np.ndarray:
+    """BUG: atoms shifted outside [V_min, V_max] dropped, not clipped onto the edges."""
+    atoms = np.asarray(z, dtype=float)
+    Tz = np.asarray(r_t, dtype=float)[:, None] + np.asarray(discount_t, dtype=float)[:, None] * atoms
+    hat = np.clip(1.0 - np.abs(Tz[:, None, :] - atoms[None, :, None]) / (atoms[1] - atoms[0]), 0.0, 1.0)
+    return np.einsum("bij,bj->bi", hat, np.asarray(p_t, dtype=float))
+
+
+class SumTreeStaleAncestors(ref.SumTree):
+    """BUG: an update adds the new priority to the ancestors instead of the change."""
+
+    def update(self, index: int, priority: float) -> None:
+        k = self.first_leaf + int(index)
+        self.nodes[k] = float(priority)
+        while k > 1:
+            k //= 2
+            self.nodes[k] += float(priority)
+
+
 #: The wrong version of a function, where perturbing the reference's output is not
 #: meaningful: it returns integers, it is a class, the checks read only its actions, or
 #: the perturbation errs on the safe side of a one-sided check.
@@ -225,6 +301,25 @@ WRONG: dict[str, Callable[..., Any]] = {
     "run_bandit": run_bandit_without_updates,
     "greedy_actions": greedy_actions_worst,
     "nearest_vertex": nearest_vertex_floor,
+    # Tree search (tests/mcts_mutants.py): these return lists, nodes, moves and classes.
+    "mcts_backup": mcts_mutants.backup_same_sign,
+    "uct_search": mcts_mutants.uct_same_sign,
+    "puct_search": mcts_mutants.puct_same_sign,
+    "best_action": mcts_mutants.best_action_least_visited,
+    "optimal_actions": mcts_mutants.optimal_actions_first_only,
+    "TicTacToe": mcts_mutants.TicTacToeNoDiagonals,
+    "dqn_targets": dqn_targets_bootstrap_terminal,
+    "double_dqn_targets": double_dqn_target_selects,
+    "huber_loss": huber_loss_squared,
+    "huber_grad": huber_grad_unclipped,
+    "dueling_q": dueling_q_naive_sum,
+    "polyak_update": polyak_update_swapped,
+    "hard_update": hard_update_every_step,
+    "n_step_targets": n_step_targets_across_ends,
+    "per_probabilities": per_probabilities_alpha_ignored,
+    "per_weights": per_weights_unnormalized,
+    "categorical_projection": categorical_projection_leaks,
+    "SumTree": SumTreeStaleAncestors,
 }
 
 #: The wrong version of a function for one theorem, whose check is one-sided and on whose
@@ -233,6 +328,8 @@ WRONG_FOR: dict[tuple[str, str], Callable[..., Any]] = {
     # x + 1 + |x| is nondecreasing, so the perturbed backups are still monotone.
     ("bellman-monotonicity", "bellman_optimality_backup"): backup_with_sign_error,
     ("bellman-monotonicity", "bellman_expectation_backup"): expectation_backup_with_sign_error,
+    # On a depth-one tree only player 0 moves, so the sign of the backup cannot show.
+    ("uct-at-the-root-is-ucb1", "uct_search"): mcts_mutants.uct_log_child,
 }
 
 

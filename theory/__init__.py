@@ -11,6 +11,8 @@ from . import planning as _planning  # noqa: F401
 from . import learning as _learning  # noqa: F401
 from . import bandits as _bandits  # noqa: F401
 from . import continuous as _continuous  # noqa: F401
+from . import deep_q as _deep_q  # noqa: F401
+from . import mcts as _mcts  # noqa: F401
 
 # isort: on
 from . import strategies, symbolic

@@ -1,0 +1,223 @@
+"""The array math of deep Q-learning: targets, losses, the dueling head, target-network updates
+and the categorical (C51) projection (pure numpy functions of arrays).
+
+These are the equations of the DQN family written once, as numpy, so that Hypothesis can
+call them thousands of times; the jitted training code uses the same equations in
+``jax.numpy`` (:mod:`reference.dqn_jax`), and ``tests/test_dqn_jax.py`` pins the two together.
+
+Conventions are those of :mod:`reference.td`: a batch of transitions (s_tm1, a_tm1, r_t,
+discount_t, s_t), with ``discount_t = gamma * (1 - terminated)``, so a transition into a
+terminal state never bootstraps, while a time-limit truncation keeps ``discount_t = gamma``.
+``q_t`` holds the action values of s_t, shape (B, A).
+
+Sources: Mnih et al. (2015), "Human-level control through deep reinforcement learning"
+(DQN, its target network and error clipping); van Hasselt, Guez and Silver (2016), "Deep
+reinforcement learning with double Q-learning"; Wang et al. (2016), "Dueling network
+architectures for deep reinforcement learning"; Lillicrap et al. (2016), "Continuous control
+with deep reinforcement learning" (Polyak target updates); Bellemare, Dabney and Munos
+(2017), "A distributional perspective on reinforcement learning" (C51, Algorithm 1);
+CS229 notes, deep-dive on DQN.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ._validate import real_array
+
+__all__ = [
+    "dqn_targets",
+    "double_dqn_targets",
+    "huber_loss",
+    "huber_grad",
+    "dueling_q",
+    "polyak_update",
+    "hard_update",
+    "categorical_projection",
+]
+
+
+def _batch(r_t: Any, discount_t: Any, q: Any, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(r_t (B,), discount_t (B,), q (B, A)), checked: one reward and discount per row of q."""
+    r = real_array(r_t, "r_t", ndim=1)
+    d = real_array(discount_t, "discount_t", ndim=1)
+    qq = real_array(q, name, ndim=2)
+    if d.shape != r.shape:
+        raise ValueError(f"discount_t must have the shape of r_t {r.shape}, got {d.shape}")
+    if qq.shape[0] != r.shape[0] or qq.shape[1] == 0:
+        raise ValueError(f"{name} must have shape ({r.shape[0]}, A) with A >= 1, got {qq.shape}")
+    if np.any((d < 0) | (d > 1)):
+        i = int(np.flatnonzero((d < 0) | (d > 1))[0])
+        raise ValueError(f"discount_t[{i}] = {float(d[i])!r} is not in [0, 1]")
+    return r, d, qq
+
+
+def dqn_targets(r_t: Any, discount_t: Any, q_t: Any) -> np.ndarray:
+    """y = r_t + discount_t * max_a Q(s_t, a; theta^-): the DQN target, shape (B,).
+
+    Mnih et al. (2015), Methods, equation (2) and Algorithm 1: ``q_t`` comes from the
+    *target* network theta^-, a copy of the online parameters refreshed every C steps (or
+    by :func:`polyak_update`). The loss is (1/2)(y - Q(s_tm1, a_tm1; theta))^2 (or its Huber
+    version, :func:`huber_loss`), with y held fixed: no gradient flows through y.
+    Checked by ``double-dqn-reduces`` and ``n-step-targets`` (n = 1).
+    """
+    r, d, q = _batch(r_t, discount_t, q_t, "q_t")
+    return r + d * q.max(axis=1)
+
+
+def double_dqn_targets(r_t: Any, discount_t: Any, q_t_target: Any, q_t_online: Any) -> np.ndarray:
+    """y = r_t + discount_t * Q(s_t, argmax_a Q(s_t, a; theta); theta^-): Double DQN, shape (B,).
+
+    van Hasselt, Guez and Silver (2016), equation (4): the online network theta chooses the
+    action and the target network theta^- values it, the double estimator of van Hasselt
+    (2010) with the target network as the second estimate. Ties go to the lowest action.
+    Checked by ``double-dqn-reduces``.
+    """
+    r, d, q_target = _batch(r_t, discount_t, q_t_target, "q_t_target")
+    q_online = real_array(q_t_online, "q_t_online", ndim=2)
+    if q_online.shape != q_target.shape:
+        raise ValueError(
+            f"q_t_online must have the shape of q_t_target {q_target.shape}, got {q_online.shape}"
+        )
+    a_star = q_online.argmax(axis=1)
+    return r + d * np.take_along_axis(q_target, a_star[:, None], axis=1)[:, 0]
+
+
+def _kappa(kappa: Any) -> float:
+    if isinstance(kappa, bool) or not isinstance(kappa, (int, float, np.integer, np.floating)):
+        raise ValueError(f"kappa must be a positive number, got {kappa!r}")
+    if not (np.isfinite(kappa) and kappa > 0):
+        raise ValueError(f"kappa must be a positive finite number, got {kappa!r}")
+    return float(kappa)
+
+
+def huber_loss(delta: Any, kappa: float = 1.0) -> np.ndarray:
+    """L_kappa(delta) = delta^2 / 2 if |delta| <= kappa, else kappa (|delta| - kappa / 2); elementwise.
+
+    Huber (1964). Mnih et al. (2015, Methods, "Training details") clip the TD error's
+    *derivative* to [-1, 1]; the loss whose derivative that is is this one with kappa = 1
+    (:func:`huber_grad`). Quadratic near 0, linear in the tails, continuously differentiable.
+    Checked by ``huber-is-clipped-error``.
+    """
+    x = real_array(delta, "delta")
+    k = _kappa(kappa)
+    a = np.abs(x)
+    return np.where(a <= k, 0.5 * x**2, k * (a - 0.5 * k))
+
+
+def huber_grad(delta: Any, kappa: float = 1.0) -> np.ndarray:
+    """dL_kappa/d delta = clip(delta, -kappa, kappa): DQN's error clipping (Mnih et al. 2015).
+
+    Checked by ``huber-is-clipped-error`` (against central differences of :func:`huber_loss`).
+    """
+    x = real_array(delta, "delta")
+    k = _kappa(kappa)
+    return np.clip(x, -k, k)
+
+
+def dueling_q(v: Any, adv: Any, aggregator: str = "mean") -> np.ndarray:
+    """The dueling head's aggregation of a value stream V(s) and an advantage stream A(s, a).
+
+    Wang et al. (2016), equations (8) and (9):
+
+        max:  Q(s, a) = V(s) + (A(s, a) - max_a' A(s, a'))
+        mean: Q(s, a) = V(s) + (A(s, a) - (1/|A|) sum_a' A(s, a'))
+
+    Subtracting the max (or the mean) makes V identifiable from Q: with ``max``, V = max_a Q;
+    with ``mean``, V is the mean of Q over the actions. The paper uses ``mean`` in its
+    experiments (it is more stable); both are here. ``v`` has shape (...,), ``adv`` (..., A).
+    Checked by ``dueling-identifiability``.
+    """
+    value = real_array(v, "v")
+    a = real_array(adv, "adv")
+    if a.ndim == 0 or a.shape[-1] == 0 or a.shape[:-1] != value.shape:
+        raise ValueError(f"adv must have shape v.shape + (A,) = {value.shape} + (A,), got {a.shape}")
+    if aggregator == "mean":
+        baseline = a.mean(axis=-1, keepdims=True)
+    elif aggregator == "max":
+        baseline = a.max(axis=-1, keepdims=True)
+    else:
+        raise ValueError(f"aggregator must be 'mean' or 'max', got {aggregator!r}")
+    return value[..., None] + (a - baseline)
+
+
+def _same_arrays(target: Any, online: Any) -> tuple[np.ndarray, np.ndarray]:
+    t = real_array(target, "target")
+    o = real_array(online, "online")
+    if t.shape != o.shape:
+        raise ValueError(f"target and online must have one shape, got {t.shape} and {o.shape}")
+    return t, o
+
+
+def polyak_update(target: Any, online: Any, tau: float) -> np.ndarray:
+    """theta^- <- (1 - tau) theta^- + tau theta: a soft (Polyak) target-network update.
+
+    Lillicrap et al. (2016), Algorithm 1 (tau = 0.001 there). tau = 1 is the hard copy of
+    DQN; tau = 0 leaves the target unchanged. After k updates towards a fixed theta,
+    theta^- - theta shrinks by (1 - tau)^k. One parameter array at a time (the jax version,
+    :func:`reference.dqn_jax.polyak_update`, maps it over a parameter pytree).
+    Checked by ``target-updates``.
+    """
+    t, o = _same_arrays(target, online)
+    if (
+        isinstance(tau, bool)
+        or not isinstance(tau, (int, float, np.integer, np.floating))
+        or not 0 <= tau <= 1
+    ):
+        raise ValueError(f"tau must be a number in [0, 1], got {tau!r}")
+    return (1.0 - tau) * t + tau * o
+
+
+def hard_update(target: Any, online: Any, step: int, period: int) -> np.ndarray:
+    """theta^- <- theta when step is a multiple of C = ``period``, else theta^- unchanged.
+
+    Mnih et al. (2015), Algorithm 1: "Every C steps reset Q_hat = Q". A copy is returned
+    either way (inputs are never modified). Checked by ``target-updates``.
+    """
+    t, o = _same_arrays(target, online)
+    for name, x, low in (("step", step, 0), ("period", period, 1)):
+        if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {x!r}")
+    return (o if step % period == 0 else t).copy()
+
+
+def categorical_projection(z: Any, p_t: Any, r_t: Any, discount_t: Any) -> np.ndarray:
+    """Phi T z: the C51 projection of the distribution of r_t + discount_t Z onto the support z.
+
+    Bellemare, Dabney and Munos (2017), Algorithm 1 and equation (7): atom z_j of the
+    shifted distribution moves to Tz_j = clip(r_t + discount_t z_j, V_min, V_max), and its
+    probability p_j is split between the two support atoms around it in proportion to
+    closeness:
+
+        (Phi T Z)_i = sum_j [1 - |Tz_j - z_i| / Delta z]_0^1 p_j,   Delta z = (V_max - V_min) / (K - 1).
+
+    ``z`` is the support, K >= 2 evenly spaced increasing atoms; ``p_t`` (B, K) are
+    probabilities on it (the target network's distribution at the greedy next action);
+    ``r_t`` and ``discount_t`` are (B,). Returns (B, K) probabilities. The hat-function form
+    above (as in rlax's ``categorical_l2_project``) is the paper's floor/ceil split written
+    without an index scatter; it also covers an atom landing exactly on z_i (l = u), where
+    Algorithm 1 as printed drops the mass. Checked by ``categorical-projection``.
+    """
+    atoms = real_array(z, "z", ndim=1)
+    K = atoms.size
+    if K < 2:
+        raise ValueError(f"the support z needs at least 2 atoms, got {K}")
+    dz = (atoms[-1] - atoms[0]) / (K - 1)
+    if not dz > 0 or not np.allclose(np.diff(atoms), dz, rtol=1e-9, atol=0):
+        raise ValueError("the support z must be evenly spaced and increasing")
+    p = real_array(p_t, "p_t", ndim=2)
+    r = real_array(r_t, "r_t", ndim=1)
+    d = real_array(discount_t, "discount_t", ndim=1)
+    if p.shape[1] != K or p.shape[0] != r.shape[0] or d.shape != r.shape:
+        raise ValueError(
+            f"p_t must be (B, {K}) and r_t, discount_t (B,), got {p.shape}, {r.shape}, {d.shape}"
+        )
+    if np.any(p < 0) or not np.allclose(p.sum(axis=1), 1.0, rtol=0, atol=1e-9):
+        raise ValueError("each row of p_t must be a probability distribution (non-negative, summing to 1)")
+    if np.any((d < 0) | (d > 1)):
+        raise ValueError("discount_t must be in [0, 1]")
+    Tz = np.clip(r[:, None] + d[:, None] * atoms[None, :], atoms[0], atoms[-1])  # (B, K): atom j moved
+    hat = np.clip(1.0 - np.abs(Tz[:, None, :] - atoms[None, :, None]) / dz, 0.0, 1.0)  # (B, i, j)
+    return np.einsum("bij,bj->bi", hat, p)

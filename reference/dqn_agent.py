@@ -1,0 +1,155 @@
+"""DQN on the jax.numpy CartPole, the whole training run one jitted ``lax.scan``.
+
+Mnih et al. (2015), Algorithm 1, with the networks of :mod:`reference.nets`, the targets
+and losses of :mod:`reference.dqn_jax` (pinned to the numpy math the theorems judge), a
+uniform replay ring buffer and the CartPole of :mod:`reference.envs.jax_envs`. Parameters,
+optimizer state, buffer and key are explicit values threaded through the scan; the same key
+gives the same run.
+
+Deviations from the paper (CleanRL's list for its ``dqn_jax.py`` is similar): Adam instead of
+RMSProp; an MLP on the 4-dimensional state instead of a convolutional network on frames; a
+linear epsilon schedule over a fraction of the run; the Huber loss (error clipping) is an
+option, the squared loss the default; ``double=True`` uses the Double DQN target (van Hasselt
+et al. 2016). Importing this module needs the ``deep`` extra.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from . import dqn_jax
+from .envs.jax_envs import CartPoleState, cartpole_reset, cartpole_step
+from .nets import Params, init_mlp, mlp
+
+__all__ = ["DQNConfig", "TrainResult", "train_dqn", "greedy_returns_gymnasium"]
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    total_steps: int = 50_000
+    buffer_size: int = 10_000
+    batch_size: int = 128
+    gamma: float = 0.99
+    learning_rate: float = 1e-3
+    learning_starts: int = 1_000
+    train_every: int = 1
+    target_every: int = 500  # C: hard copy of the online parameters every C steps
+    epsilon_start: float = 1.0
+    epsilon_end: float = 0.05
+    epsilon_fraction: float = 0.2  # fraction of total_steps over which epsilon decays linearly
+    hidden: tuple[int, ...] = (64, 64)
+    double: bool = False
+    huber: bool = False
+
+
+class TrainResult(NamedTuple):
+    params: Params
+    episode_returns: np.ndarray  # the return of each finished episode, in order
+    episode_ends: np.ndarray  # the environment step (1-based) at which each ended
+
+
+class _Carry(NamedTuple):
+    params: Params
+    target: Params
+    opt_state: Any
+    env: CartPoleState
+    obs: jax.Array
+    ret: jax.Array
+    buf_obs: jax.Array
+    buf_act: jax.Array
+    buf_rew: jax.Array
+    buf_next: jax.Array
+    buf_term: jax.Array
+    key: jax.Array
+
+
+def _loss(params: Params, target: Params, batch: tuple[jax.Array, ...], cfg: DQNConfig) -> jax.Array:
+    obs, act, rew, nxt, term = batch
+    q_next_target = mlp(target, nxt)
+    discount = cfg.gamma * (1.0 - term)
+    if cfg.double:
+        y = dqn_jax.double_dqn_targets(rew, discount, q_next_target, mlp(params, nxt))
+    else:
+        y = dqn_jax.dqn_targets(rew, discount, q_next_target)
+    q = jnp.take_along_axis(mlp(params, obs), act[:, None], axis=1)[:, 0]
+    delta = jax.lax.stop_gradient(y) - q
+    return jnp.mean(dqn_jax.huber_loss(delta) if cfg.huber else 0.5 * delta**2)
+
+
+def train_dqn(cfg: DQNConfig, seed: int) -> TrainResult:
+    """Train DQN for ``cfg.total_steps`` environment steps; returns the online parameters and
+    the learning curve (returns of the finished training episodes, epsilon-greedy)."""
+    key = jax.random.key(seed)
+    k_net, k_env, key = jax.random.split(key, 3)
+    params = init_mlp(k_net, [4, *cfg.hidden, 2])
+    optimizer = optax.adam(cfg.learning_rate)
+    env, obs = cartpole_reset(k_env)
+    N = cfg.buffer_size
+    carry = _Carry(
+        params, params, optimizer.init(params), env, obs, jnp.zeros(()),
+        jnp.zeros((N, 4)), jnp.zeros(N, jnp.int32), jnp.zeros(N), jnp.zeros((N, 4)), jnp.zeros(N), key,
+    )  # fmt: skip
+    decay_steps = max(1.0, cfg.epsilon_fraction * cfg.total_steps)
+
+    def step(c: _Carry, t: jax.Array) -> tuple[_Carry, tuple[jax.Array, jax.Array]]:
+        key, k_eps, k_act, k_batch, k_reset = jax.random.split(c.key, 5)
+        frac = jnp.minimum(t / decay_steps, 1.0)
+        epsilon = cfg.epsilon_start + frac * (cfg.epsilon_end - cfg.epsilon_start)
+        greedy = jnp.argmax(mlp(c.params, c.obs))
+        action = jnp.where(jax.random.uniform(k_eps) < epsilon, jax.random.randint(k_act, (), 0, 2), greedy)
+        env, nxt, reward, terminated, truncated = cartpole_step(c.env, action)
+        i = t % N
+        buf = (
+            c.buf_obs.at[i].set(c.obs), c.buf_act.at[i].set(action), c.buf_rew.at[i].set(reward),
+            c.buf_next.at[i].set(nxt), c.buf_term.at[i].set(terminated.astype(jnp.float32)),
+        )  # fmt: skip
+        ret = c.ret + reward
+        done = terminated | truncated
+        reset_env, reset_obs = cartpole_reset(k_reset)
+        env = jax.tree.map(lambda a, b: jnp.where(done, a, b), reset_env, env)
+        obs = jnp.where(done, reset_obs, nxt)
+
+        def update(args: tuple[Params, Any]) -> tuple[Params, Any]:
+            params, opt_state = args
+            idx = jax.random.randint(k_batch, (cfg.batch_size,), 0, jnp.minimum(t + 1, N))
+            batch = tuple(b[idx] for b in buf)
+            grads = jax.grad(_loss)(params, c.target, batch, cfg)
+            updates, opt_state = optimizer.update(grads, opt_state, params)
+            return optax.apply_updates(params, updates), opt_state
+
+        learn = (t >= cfg.learning_starts) & (t % cfg.train_every == 0)
+        params, opt_state = jax.lax.cond(learn, update, lambda a: a, (c.params, c.opt_state))
+        target = jax.tree.map(lambda o, g: jnp.where(t % cfg.target_every == 0, o, g), params, c.target)
+        new = _Carry(params, target, opt_state, env, obs, jnp.where(done, 0.0, ret), *buf, key)
+        return new, (done, ret)
+
+    run = jax.jit(lambda c: jax.lax.scan(step, c, jnp.arange(cfg.total_steps)))
+    carry, (done, ret) = run(carry)
+    done, ret = np.asarray(done), np.asarray(ret)
+    ends = np.flatnonzero(done)
+    return TrainResult(carry.params, ret[ends], ends + 1)
+
+
+def greedy_returns_gymnasium(params: Params, episodes: int = 100, seed: int = 0) -> np.ndarray:
+    """The undiscounted returns of the greedy policy argmax_a Q(s, a; params) in Gymnasium's own
+    CartPole-v1 (500-step time limit), one episode per seed ``seed, seed + 1, ...``."""
+    import gymnasium as gym
+
+    act = jax.jit(lambda x: jnp.argmax(mlp(params, x)))
+    env = gym.make("CartPole-v1")
+    out = np.zeros(episodes)
+    for e in range(episodes):
+        obs, _ = env.reset(seed=seed + e)
+        done = False
+        while not done:
+            obs, r, terminated, truncated, _ = env.step(int(act(obs)))
+            out[e] += r
+            done = terminated or truncated
+    env.close()
+    return out

@@ -1,0 +1,54 @@
+"""Neural networks as parameter pytrees and small pure functions of ``jax.numpy``.
+
+No framework: the parameters of an MLP are a list of ``{"w": (n_in, n_out), "b": (n_out,)}``
+dicts, one per layer, and :func:`mlp` is the three lines that apply them. A reader who knows
+numpy reads every line; ``jax.grad``, ``jax.jit`` and ``optax`` work on these pytrees as they
+are. Importing this module needs the ``deep`` extra.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+__all__ = ["init_mlp", "mlp"]
+
+Params = list[dict[str, jax.Array]]
+
+
+def init_mlp(key: jax.Array, sizes: Sequence[int], dtype: Any = None) -> Params:
+    """Parameters of an MLP with layer widths ``sizes`` (input first, output last).
+
+    Weights and biases of a layer with n_in inputs are uniform on [-1/sqrt(n_in), 1/sqrt(n_in)],
+    PyTorch's default for ``nn.Linear`` (He et al. 2015's "kaiming uniform" with a = sqrt(5)),
+    which CleanRL's DQN uses on CartPole. The same key gives the same parameters.
+    """
+    widths = [int(n) for n in sizes]
+    if len(widths) < 2 or min(widths) < 1:
+        raise ValueError(
+            f"sizes must list at least two positive widths (input and output), got {list(sizes)}"
+        )
+    dtype = dtype or jnp.zeros(()).dtype  # float32, or float64 under jax_enable_x64
+    params: Params = []
+    keys = jax.random.split(key, 2 * (len(widths) - 1))
+    for i, (n_in, n_out) in enumerate(zip(widths[:-1], widths[1:], strict=False)):
+        kw, kb = keys[2 * i], keys[2 * i + 1]
+        bound = 1.0 / math.sqrt(n_in)
+        params.append(
+            {
+                "w": jax.random.uniform(kw, (n_in, n_out), dtype, -bound, bound),
+                "b": jax.random.uniform(kb, (n_out,), dtype, -bound, bound),
+            }
+        )
+    return params
+
+
+def mlp(params: Params, x: jax.Array) -> jax.Array:
+    """y = W_L relu(... relu(W_1 x + b_1) ...) + b_L, for one input (n_in,) or a batch (B, n_in)."""
+    for layer in params[:-1]:
+        x = jax.nn.relu(x @ layer["w"] + layer["b"])
+    return x @ params[-1]["w"] + params[-1]["b"]

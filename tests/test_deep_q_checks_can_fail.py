@@ -1,0 +1,244 @@
+"""Every deep Q-learning theorem's check can fail: each one catches a plausible bug.
+
+Each mutant is the reference with one realistic mistake of DQN code (many of them are the
+classic bugs of published implementations). ``assert_caught`` runs the check on it with a
+fixed seed, asserts that it fails, that the counterexample it prints rebuilds an input on
+which the mutant fails again, and that the reference passes on that input.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from mutant_harness import assert_caught, theorems_of
+
+import reference as ref
+
+
+# ---------------------------------------------------------------- targets
+def double_dqn_selects_with_target(r_t: Any, discount_t: Any, q_t_target: Any, q_t_online: Any) -> np.ndarray:
+    """BUG: the target network both selects and evaluates (plain DQN under Double DQN's name)."""
+    return ref.dqn_targets(r_t, discount_t, q_t_target)
+
+
+def double_dqn_evaluates_with_online(
+    r_t: Any, discount_t: Any, q_t_target: Any, q_t_online: Any
+) -> np.ndarray:
+    """BUG: the roles swapped: the target network selects and the online network evaluates."""
+    return ref.double_dqn_targets(r_t, discount_t, q_t_online, q_t_target)
+
+
+def dqn_bootstraps_terminal(r_t: Any, discount_t: Any, q_t: Any) -> np.ndarray:
+    """BUG: gamma applied without the (1 - terminated) mask: terminal states bootstrap."""
+    d = np.asarray(discount_t, dtype=float)
+    return np.asarray(r_t, dtype=float) + np.where(d > 0, d, 0.99) * np.asarray(q_t, dtype=float).max(axis=1)
+
+
+# ---------------------------------------------------------------- Huber
+def huber_grad_unclipped(delta: Any, kappa: float = 1.0) -> np.ndarray:
+    """BUG: the raw TD error, the clipping forgotten (the squared loss's gradient)."""
+    return np.asarray(delta, dtype=float).copy()
+
+
+def huber_loss_discontinuous(delta: Any, kappa: float = 1.0) -> np.ndarray:
+    """BUG: kappa |delta| in the tails, without the - kappa / 2 that joins the two pieces."""
+    x = np.asarray(delta, dtype=float)
+    return np.where(np.abs(x) <= kappa, 0.5 * x**2, kappa * np.abs(x))
+
+
+def huber_loss_clipped_value(delta: Any, kappa: float = 1.0) -> np.ndarray:
+    """BUG: the squared loss of the clipped error, (1/2) clip(delta)^2: flat, zero gradient in the tails."""
+    return 0.5 * np.clip(np.asarray(delta, dtype=float), -kappa, kappa) ** 2
+
+
+# ---------------------------------------------------------------- dueling
+def dueling_without_baseline(v: Any, adv: Any, aggregator: str = "mean") -> np.ndarray:
+    """BUG: Q = V + A, the naive sum that leaves V and A unidentifiable."""
+    return np.asarray(v, dtype=float)[..., None] + np.asarray(adv, dtype=float)
+
+
+def dueling_max_subtracts_mean(v: Any, adv: Any, aggregator: str = "mean") -> np.ndarray:
+    """BUG: the max aggregator subtracts the mean."""
+    return ref.dueling_q(v, adv, "mean")
+
+
+# ---------------------------------------------------------------- target updates
+def polyak_tau_swapped(target: Any, online: Any, tau: float) -> np.ndarray:
+    """BUG: tau on the old target, theta^- <- tau theta^- + (1 - tau) theta."""
+    return tau * np.asarray(target, dtype=float) + (1 - tau) * np.asarray(online, dtype=float)
+
+
+def hard_update_off_by_one(target: Any, online: Any, step: int, period: int) -> np.ndarray:
+    """BUG: copies at steps 1, C + 1, 2C + 1, ... (step counted from 1 in the test)."""
+    return np.array(online if (step - 1) % period == 0 else target, dtype=float)
+
+
+# ---------------------------------------------------------------- n-step targets
+def n_step_across_episodes(
+    r_t: Any, terminated_t: Any, truncated_t: Any, q_next_t: Any, gamma: float, n: int
+) -> np.ndarray:
+    """BUG: the n-step window runs on across episode ends (only the stream's end stops it)."""
+    none = np.zeros(len(r_t), dtype=bool)
+    term = np.asarray(terminated_t)
+    R, discount, last = ref.n_step_transitions(r_t, none, none, gamma, n)
+    discount = discount * (1.0 - term[last])
+    return R + discount * np.asarray(q_next_t, dtype=float).max(axis=1)[last]
+
+
+def n_step_truncation_as_termination(
+    r_t: Any, terminated_t: Any, truncated_t: Any, q_next_t: Any, gamma: float, n: int
+) -> np.ndarray:
+    """BUG: a time-limit truncation treated as a termination: no bootstrap from the last observation."""
+    term = np.asarray(terminated_t) | np.asarray(truncated_t)
+    return ref.n_step_targets(r_t, term, truncated_t, q_next_t, gamma, n)
+
+
+# ---------------------------------------------------------------- prioritized replay
+def per_probabilities_alpha_ignored(priorities: Any, alpha: float) -> np.ndarray:
+    """BUG: P(i) = p_i / sum_k p_k whatever alpha."""
+    p = np.asarray(priorities, dtype=float)
+    return p / p.sum()
+
+
+def per_probabilities_alpha_outside(priorities: Any, alpha: float) -> np.ndarray:
+    """BUG: (p_i / sum_k p_k)^alpha, the exponent applied after normalizing."""
+    p = np.asarray(priorities, dtype=float)
+    P = (p / p.sum()) ** alpha
+    return P
+
+
+def per_weights_unnormalized(probs: Any, beta: float) -> np.ndarray:
+    """BUG: (N P(i))^-beta, not divided by the maximum weight."""
+    P = np.asarray(probs, dtype=float)
+    return (P.size * P) ** -beta
+
+
+def per_weights_wrong_sign(probs: Any, beta: float) -> np.ndarray:
+    """BUG: (N P(i))^beta / max: frequent items up-weighted instead of down-weighted."""
+    P = np.asarray(probs, dtype=float)
+    w = (P.size * P) ** beta
+    return w / w.max()
+
+
+# ---------------------------------------------------------------- C51
+def projection_leaks_at_edges(z: Any, p_t: Any, r_t: Any, discount_t: Any) -> np.ndarray:
+    """BUG: shifted atoms outside [V_min, V_max] are dropped instead of clipped onto the edges."""
+    atoms = np.asarray(z, dtype=float)
+    dz = atoms[1] - atoms[0]
+    Tz = np.asarray(r_t, dtype=float)[:, None] + np.asarray(discount_t, dtype=float)[:, None] * atoms
+    hat = np.clip(1.0 - np.abs(Tz[:, None, :] - atoms[None, :, None]) / dz, 0.0, 1.0)
+    return np.einsum("bij,bj->bi", hat, np.asarray(p_t, dtype=float))
+
+
+def projection_floor_ceil_as_printed(z: Any, p_t: Any, r_t: Any, discount_t: Any) -> np.ndarray:
+    """BUG: Algorithm 1 as printed, m_l += p (u - b), m_u += p (b - l): an atom landing exactly
+    on the support (b integer, l = u) loses its mass."""
+    atoms = np.asarray(z, dtype=float)
+    p = np.asarray(p_t, dtype=float)
+    K, dz = atoms.size, atoms[1] - atoms[0]
+    Tz = np.clip(np.asarray(r_t)[:, None] + np.asarray(discount_t)[:, None] * atoms, atoms[0], atoms[-1])
+    b = (Tz - atoms[0]) / dz
+    lo, up = np.floor(b).astype(int), np.ceil(b).astype(int)
+    m = np.zeros_like(p)
+    for row in range(p.shape[0]):
+        np.add.at(m[row], np.clip(lo[row], 0, K - 1), p[row] * (up[row] - b[row]))
+        np.add.at(m[row], np.clip(up[row], 0, K - 1), p[row] * (b[row] - lo[row]))
+    return m
+
+
+def projection_unshifted_discount(z: Any, p_t: Any, r_t: Any, discount_t: Any) -> np.ndarray:
+    """BUG: the reward added but the discount forgotten: the projection of r + Z."""
+    return ref.categorical_projection(z, p_t, r_t, np.ones_like(np.asarray(discount_t, dtype=float)))
+
+
+# ---------------------------------------------------------------- the sum tree
+class SumTreeAddsOnOverwrite(ref.SumTree):
+    """BUG: the ancestors get the new priority added, not the change: an overwrite leaves the
+    old priority counted in every sum above the leaf."""
+
+    def update(self, index: int, priority: float) -> None:
+        k = self.first_leaf + int(index)
+        self.nodes[k] = float(priority)
+        k //= 2
+        while k >= 1:
+            self.nodes[k] += float(priority)
+            k //= 2
+
+
+class SumTreeMassNotReduced(ref.SumTree):
+    """BUG: going right, the left child's sum is not subtracted from the mass."""
+
+    def find(self, mass: Any) -> np.ndarray:
+        u = np.array(mass, dtype=float)
+        k = np.ones(u.shape, dtype=np.int64)
+        for _ in range(self.first_leaf.bit_length() - 1):
+            go_right = (u >= self.nodes[2 * k]) & (self.nodes[2 * k + 1] > 0)
+            k = 2 * k + go_right
+        return k - self.first_leaf
+
+
+class SumTreeProportionalToSquares(ref.SumTree):
+    """BUG: the leaves store p^2 (alpha = 2 applied twice by a caller's convention mixed up)."""
+
+    def update(self, index: int, priority: float) -> None:
+        super().update(index, float(priority) ** 2)
+
+
+MUTANTS = [
+    (
+        "double-dqn-reduces",
+        "selects with the target network",
+        {"double_dqn_targets": double_dqn_selects_with_target},
+    ),
+    ("double-dqn-reduces", "roles swapped", {"double_dqn_targets": double_dqn_evaluates_with_online}),
+    ("double-dqn-reduces", "terminal states bootstrap", {"dqn_targets": dqn_bootstraps_terminal}),
+    ("huber-is-clipped-error", "gradient not clipped", {"huber_grad": huber_grad_unclipped}),
+    ("huber-is-clipped-error", "tails not joined", {"huber_loss": huber_loss_discontinuous}),
+    ("huber-is-clipped-error", "loss of the clipped error", {"huber_loss": huber_loss_clipped_value}),
+    ("dueling-identifiability", "no baseline subtracted", {"dueling_q": dueling_without_baseline}),
+    (
+        "dueling-identifiability",
+        "max aggregator subtracts the mean",
+        {"dueling_q": dueling_max_subtracts_mean},
+    ),
+    ("target-updates", "tau on the old target", {"polyak_update": polyak_tau_swapped}),
+    ("target-updates", "hard update off by one step", {"hard_update": hard_update_off_by_one}),
+    ("n-step-targets", "window crosses episode ends", {"n_step_targets": n_step_across_episodes}),
+    ("n-step-targets", "truncation as termination", {"n_step_targets": n_step_truncation_as_termination}),
+    ("per-probabilities", "alpha ignored", {"per_probabilities": per_probabilities_alpha_ignored}),
+    ("per-probabilities", "alpha after normalizing", {"per_probabilities": per_probabilities_alpha_outside}),
+    ("per-weights-unbiased", "weights not normalized", {"per_weights": per_weights_unnormalized}),
+    ("per-weights-unbiased", "exponent of the wrong sign", {"per_weights": per_weights_wrong_sign}),
+    (
+        "categorical-projection",
+        "mass leaks at the edges",
+        {"categorical_projection": projection_leaks_at_edges},
+    ),
+    (
+        "categorical-projection",
+        "Algorithm 1 as printed (l = u)",
+        {"categorical_projection": projection_floor_ceil_as_printed},
+    ),
+    (
+        "categorical-projection",
+        "discount forgotten",
+        {"categorical_projection": projection_unshifted_discount},
+    ),
+    ("sum-tree-invariant", "overwrite adds to the ancestors", {"SumTree": SumTreeAddsOnOverwrite}),
+    ("sum-tree-invariant", "leaves store p squared", {"SumTree": SumTreeProportionalToSquares}),
+    ("per-sampling-distribution", "mass not reduced going right", {"SumTree": SumTreeMassNotReduced}),
+    ("per-sampling-distribution", "leaves store p squared", {"SumTree": SumTreeProportionalToSquares}),
+]
+
+
+@pytest.mark.parametrize(
+    ("theorem_id", "bug", "overrides"), MUTANTS, ids=[f"{t}: {b}" for t, b, _ in MUTANTS]
+)
+def test_check_catches_the_bug(theorem_id: str, bug: str, overrides: dict[str, Any]) -> None:
+    assert_caught(theorem_id, bug, overrides, max_examples=200)
+
+
+def test_every_deep_q_theorem_has_a_mutant() -> None:
+    assert {t for t, _, _ in MUTANTS} == theorems_of("theory.deep_q")

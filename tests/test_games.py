@@ -1,0 +1,177 @@
+"""The games' rules and the exact oracles: negamax, optimal moves, Sprague-Grundy for Nim.
+
+The oracles are what the tree-search theorems measure against, so they are checked here
+against independent computations: plain minimax over explicit trees (theory.mcts), Bouton's
+xor rule for Nim, backward induction for a deterministic MDP, and published game values.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import reference as ref
+from reference import ConnectFour, MDPGame, Nim, TabularMDP, TicTacToe, TreeGame
+from theory import mcts as tm
+
+FAST = settings(max_examples=40, deadline=None, database=None)
+
+
+# ---------------------------------------------------------------- rules
+def test_tictactoe_rules() -> None:
+    g = TicTacToe()
+    s = g.initial_state()
+    assert g.legal_actions(s) == tuple(range(9)) and g.to_play(s) == 0 and not g.is_terminal(s)
+    for line in [(0, 1, 2), (3, 4, 5), (0, 3, 6), (2, 5, 8), (0, 4, 8), (2, 4, 6)]:
+        board = [0] * 9
+        for i in line:
+            board[i] = 2
+        board[[i for i in range(9) if i not in line][0]] = 1
+        board[[i for i in range(9) if i not in line][1]] = 1
+        b = tuple(board)
+        assert g.winner(b) == 1 and g.is_terminal(b) and g.legal_actions(b) == ()
+        assert g.outcome(b, 1) == 1.0 and g.outcome(b, 0) == -1.0
+    draw = (1, 2, 1, 1, 2, 2, 2, 1, 1)
+    assert g.is_terminal(draw) and g.winner(draw) is None and g.outcome(draw, 0) == 0.0
+    s1 = g.next_state(s, 4)
+    assert s1[4] == 1 and g.to_play(s1) == 1 and s == (0,) * 9  # the input state is unchanged
+    assert g.next_state(s1, 0)[0] == 2
+
+
+def test_rules_refuse_bad_input() -> None:
+    g = TicTacToe()
+    s = g.next_state(g.initial_state(), 4)
+    with pytest.raises(ValueError, match="not legal"):
+        g.next_state(s, 4)
+    with pytest.raises(ValueError, match="an action is an int"):
+        g.next_state(s, 1.0)
+    with pytest.raises(ValueError, match="tuple of 9 cells"):
+        g.to_play([0] * 9)
+    with pytest.raises(ValueError, match="not terminal"):
+        g.outcome(s, 0)
+    with pytest.raises(ValueError, match="player"):
+        g.outcome((1, 1, 1, 2, 2, 0, 0, 0, 0), 2)
+    with pytest.raises(ValueError, match="cannot fit"):
+        ConnectFour(rows=2, cols=3, k=4)
+    with pytest.raises(ValueError, match="nonnegative ints"):
+        Nim((1, -1))
+    with pytest.raises(ValueError, match=r"tree\[1\] is an empty list"):
+        TreeGame([1, []])
+    with pytest.raises(ValueError, match="finite number"):
+        TreeGame([1, math.nan])
+    P = np.full((2, 1, 2), 0.5)
+    with pytest.raises(ValueError, match="deterministic MDP"):
+        MDPGame(TabularMDP(P, np.zeros((2, 1)), 0.9), 0, 3)
+
+
+def test_connect_four_stones_fall_and_columns_fill() -> None:
+    g = ConnectFour()
+    s = g.initial_state()
+    for _ in range(4):
+        s = g.next_state(s, 2)
+    assert [s[r * 4 + 2] for r in range(4)] == [2, 1, 2, 1]  # row 0 is the top
+    assert 2 not in g.legal_actions(s) and g.legal_actions(s) == (0, 1, 3)
+    s = g.initial_state()
+    for a in (0, 1, 0, 1, 0, 1, 0):
+        s = g.next_state(s, a)
+    assert g.winner(s) == 0 and g.is_terminal(s)
+
+
+def test_connect_four_4x4_is_a_draw() -> None:
+    # Tromp, "John's Connect Four Playground": perfect play draws on the 4 x 4 board.
+    g = ConnectFour()
+    assert ref.negamax(g, g.initial_state()) == 0.0
+
+
+def test_tictactoe_is_a_draw_and_every_first_move_draws() -> None:
+    # Russell & Norvig (2020), section 5.2: tic-tac-toe is a draw; by symmetry and by
+    # exhaustive search, no first move loses, so every one of the nine is optimal.
+    g = TicTacToe()
+    assert ref.negamax(g, g.initial_state()) == 0.0
+    assert ref.optimal_actions(g, g.initial_state()) == tuple(range(9))
+    # After X takes a corner, O must take the centre: every other reply loses.
+    s = g.next_state(g.initial_state(), 0)
+    assert ref.optimal_actions(g, s) == (4,)
+
+
+# ---------------------------------------------------------------- Nim: Sprague-Grundy
+heaps = st.lists(st.integers(0, 5), min_size=1, max_size=3).map(tuple)
+
+
+@FAST
+@given(heaps)
+def test_nim_first_player_wins_iff_xor_nonzero(h: tuple[int, ...]) -> None:
+    g = Nim(h)
+    s = g.initial_state()
+    v = ref.negamax(g, s)
+    if any(h):
+        assert v == (1.0 if ref.nim_sum(h) != 0 else -1.0)
+    # Sprague-Grundy: the Grundy number of a Nim position is the xor of its heaps.
+    assert ref.grundy(g, s) == ref.nim_sum(h)
+    # A winning move is exactly one that leaves xor 0 (Bouton 1901).
+    if ref.nim_sum(h) != 0:
+        for a in ref.optimal_actions(g, s):
+            assert ref.nim_sum(g.next_state(s, a)[0]) == 0
+        to_zero = [a for a in g.legal_actions(s) if ref.nim_sum(g.next_state(s, a)[0]) == 0]
+        assert set(ref.optimal_actions(g, s)) == set(to_zero)
+
+
+def test_nim_sum_refuses_bad_heaps() -> None:
+    with pytest.raises(ValueError, match="nonnegative ints"):
+        ref.nim_sum([1.5, 2])
+
+
+# ---------------------------------------------------------------- negamax against oracles
+@FAST
+@given(tm._tree_examples())
+def test_negamax_windows_bound_the_value(ex: dict) -> None:
+    """Fail-soft alpha-beta: v <= alpha means true <= v; v >= beta means true >= v; else exact."""
+    tree, n = ex["tree"], ex["n_players"]
+    g = TreeGame(tree, n)
+    true = tm.minimax(tree, n)
+    for alpha, beta in [(-0.5, 0.5), (0.0, 0.25), (-math.inf, 0.0), (0.75, math.inf)]:
+        v = ref.negamax(g, (), alpha, beta)
+        if v <= alpha:
+            assert true <= v + 1e-12
+        elif v >= beta:
+            assert true >= v - 1e-12
+        else:
+            assert v == true
+
+
+@st.composite
+def deterministic_mdps(draw: st.DrawFn) -> tuple[TabularMDP, int, int]:
+    S, A = draw(st.integers(1, 4)), draw(st.integers(1, 3))
+    nxt = np.array(draw(st.lists(st.integers(0, S - 1), min_size=S * A, max_size=S * A))).reshape(S, A)
+    P = np.zeros((S, A, S))
+    P[np.arange(S)[:, None], np.arange(A)[None, :], nxt] = 1.0
+    R = np.array(draw(st.lists(st.integers(-3, 3), min_size=S * A, max_size=S * A)), float).reshape(S, A)
+    gamma = draw(st.sampled_from([0.0, 0.5, 0.9, 1.0]))
+    return TabularMDP(P, R, gamma), draw(st.integers(0, S - 1)), draw(st.integers(0, 5))
+
+
+@FAST
+@given(deterministic_mdps())
+def test_mdp_game_value_is_backward_induction(case: tuple[TabularMDP, int, int]) -> None:
+    mdp, s0, H = case
+    V = np.zeros(mdp.n_states)
+    for _ in range(H):  # V_h(s) = max_a R(s, a) + gamma V_{h-1}(s') (Puterman 1994, section 4.5)
+        V = (mdp.R + mdp.gamma * np.einsum("sat,t->sa", mdp.P, V)).max(axis=1)
+    g = MDPGame(mdp, s0, H)
+    assert ref.negamax(g, g.initial_state()) == pytest.approx(V[s0], abs=1e-9)
+
+
+def test_mdp_game_approaches_the_optimal_value() -> None:
+    rng = np.random.default_rng(3)
+    S, A, gamma, H = 5, 2, 0.5, 12
+    P = np.zeros((S, A, S))
+    P[np.arange(S)[:, None], np.arange(A)[None, :], rng.integers(0, S, (S, A))] = 1.0
+    mdp = TabularMDP(P, rng.uniform(-1, 1, (S, A)), gamma)
+    V = ref.value_iteration(mdp, tol=1e-12).V
+    g = MDPGame(mdp, 0, H)
+    # |V_H - V*| <= gamma^H max|R| / (1 - gamma)
+    assert abs(ref.negamax(g, g.initial_state()) - V[0]) <= gamma**H * np.abs(mdp.R).max() / (1 - gamma) + 1e-9

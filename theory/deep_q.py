@@ -1,0 +1,583 @@
+"""Theorems of deep Q-learning's array math: targets, the Huber loss, the dueling head,
+target-network updates, n-step targets, prioritized replay and the C51 projection.
+
+Every check raises TheoremViolation when its statement is false for ``impl``;
+``tests/test_deep_q_checks_can_fail.py`` shows each one catching a plausible bug. The
+oracles are the equations written out in a few lines of numpy in the check, or
+``reference.td.n_step_return`` (itself judged by ``n-step-return-limits``), and each
+tolerance is derived next to it. The checks are exact up to rounding: none is statistical.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+import reference as ref
+
+from ._judging import call, fmt
+from .registry import TheoremViolation, theorem
+
+NOTES = "CS229 notes, deep-dive on DQN and its variants"
+MNIH = "Mnih et al. (2015), Human-level control through deep reinforcement learning"
+VAN_HASSELT = "van Hasselt, Guez and Silver (2016), Deep reinforcement learning with double Q-learning"
+WANG = "Wang et al. (2016), Dueling network architectures for deep reinforcement learning"
+SCHAUL = "Schaul et al. (2016), Prioritized experience replay"
+BELLEMARE = "Bellemare, Dabney and Munos (2017), A distributional perspective on reinforcement learning"
+
+#: Relative tolerance of the rounding-level comparisons: each compared quantity is a sum of
+#: at most a few dozen float64 terms, whose rounding error is below 1e-13 of their scale.
+RTOL = 1e-9
+
+
+def _sup(x: Any) -> float:
+    return float(np.max(np.abs(np.asarray(x, dtype=float)), initial=0.0))
+
+
+def _array(out: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(out, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TheoremViolation(f"{what} is not an array of numbers: {out!r}") from exc
+    if arr.shape != shape:
+        raise TheoremViolation(f"{what} has shape {arr.shape}, expected {shape}")
+    if not np.all(np.isfinite(arr)):
+        raise TheoremViolation(f"{what} has non-finite entries: {fmt(arr)}")
+    return arr
+
+
+def _close(got: np.ndarray, want: np.ndarray, scale: float, what: str, context: str = "") -> None:
+    tol = RTOL * (1.0 + scale)
+    err = np.abs(np.asarray(got, dtype=float) - np.asarray(want, dtype=float))
+    if err.size and float(err.max()) > tol:
+        raise TheoremViolation(f"{what} = {fmt(got)}, expected {fmt(want)}{context} (tolerance {tol:.3g})")
+
+
+# ---------------------------------------------------------------------------- strategies
+def _values(shape: tuple[int, ...], bound: float = 1e3) -> Any:
+    """Arrays of values: small integers (ties are common), or floats from tiny to large."""
+    ints = hnp.arrays(np.float64, shape, elements=st.integers(-2, 2).map(float))
+    floats = hnp.arrays(np.float64, shape, elements=st.floats(-bound, bound, allow_subnormal=False))
+    return st.one_of(ints, floats)
+
+
+discounts = st.one_of(st.sampled_from([0.0, 1.0]), st.floats(0.0, 1.0))
+
+
+@st.composite
+def _q_batches(draw: Any) -> dict[str, Any]:
+    B, A = draw(st.integers(1, 4)), draw(st.integers(1, 5))
+    return {
+        "r_t": draw(_values((B,))),
+        "discount_t": draw(hnp.arrays(np.float64, (B,), elements=discounts)),
+        "q_t_target": draw(_values((B, A))),
+        "q_t_online": draw(_values((B, A))),
+    }
+
+
+@st.composite
+def _deltas(draw: Any) -> dict[str, Any]:
+    n = draw(st.integers(1, 6))
+    delta = draw(_values((n,)))
+    kappa = draw(st.one_of(st.just(1.0), st.floats(1e-3, 1e2)))
+    if draw(st.booleans()):  # points right at the kinks +-kappa and at 0
+        delta = np.concatenate([delta, [kappa, -kappa, 0.0]])
+    return {"delta": delta, "kappa": kappa}
+
+
+@st.composite
+def _dueling(draw: Any) -> dict[str, Any]:
+    B, A = draw(st.integers(1, 4)), draw(st.integers(1, 5))
+    return {
+        "v": draw(_values((B,))),
+        "adv": draw(_values((B, A))),
+        "c": draw(st.floats(-1e3, 1e3)),
+    }
+
+
+@st.composite
+def _updates(draw: Any) -> dict[str, Any]:
+    shape = (draw(st.integers(1, 3)), draw(st.integers(1, 3)))
+    steps = draw(st.integers(1, 12))
+    return {
+        "target": draw(_values(shape)),
+        "online": draw(_values(shape)),
+        "tau": draw(st.one_of(st.sampled_from([0.0, 1.0, 0.5]), st.floats(0.0, 1.0))),
+        "k": draw(st.integers(1, 8)),
+        "period": draw(st.integers(1, 5)),
+        "onlines": draw(_values((steps, *shape))),
+    }
+
+
+@st.composite
+def _streams(draw: Any) -> dict[str, Any]:
+    T, A = draw(st.integers(1, 10)), draw(st.integers(1, 3))
+    # each transition ends its episode by termination, by truncation, or not at all
+    ends = draw(hnp.arrays(np.int64, (T,), elements=st.sampled_from([0, 0, 1, 2])))
+    return {
+        "r_t": draw(_values((T,), bound=10.0)),
+        "terminated_t": ends == 1,
+        "truncated_t": ends == 2,
+        "q_next_t": draw(_values((T, A), bound=10.0)),
+        "gamma": draw(discounts),
+        "n": draw(st.integers(1, 12)),
+    }
+
+
+@st.composite
+def _priorities(draw: Any) -> dict[str, Any]:
+    N = draw(st.integers(1, 8))
+    small = st.integers(1, 4).map(float)  # ties
+    wide = st.floats(1e-6, 1e6)
+    p = draw(hnp.arrays(np.float64, (N,), elements=st.one_of(small, wide)))
+    return {
+        "priorities": p,
+        "alpha": draw(st.one_of(st.sampled_from([0.0, 1.0, 0.6]), st.floats(0.0, 1.0))),
+        "losses": draw(_values((N,))),
+    }
+
+
+@st.composite
+def _distributions(draw: Any) -> dict[str, Any]:
+    K, B = draw(st.integers(2, 7)), draw(st.integers(1, 4))
+    v_min = draw(st.floats(-20, 0))
+    v_max = v_min + draw(st.floats(0.5, 40))
+    z = np.linspace(v_min, v_max, K)
+    w = draw(hnp.arrays(np.float64, (B, K), elements=st.one_of(st.just(0.0), st.floats(0.0, 1.0))))
+    w[:, draw(st.integers(0, K - 1))] += 1.0  # every row keeps some mass
+    d = draw(hnp.arrays(np.float64, (B,), elements=discounts))
+    # a row's shifted atoms r + d z all lie inside [v_min, v_max] iff (1 - d) v_min <= r <= (1 - d) v_max;
+    # half the rows are drawn there (where the mean is preserved), the others anywhere
+    u = draw(hnp.arrays(np.float64, (B,), elements=st.floats(0.0, 1.0)))
+    wide = draw(hnp.arrays(np.float64, (B,), elements=st.floats(-60, 60)))
+    inside = draw(hnp.arrays(np.bool_, (B,)))
+    r = np.where(inside, (1 - d) * (v_min + u * (v_max - v_min)), wide)
+    return {"z": z, "p_t": w / w.sum(axis=1, keepdims=True), "r_t": r, "discount_t": d}
+
+
+# ---------------------------------------------------------------------------- targets
+@theorem(
+    id="double-dqn-reduces",
+    title="Double DQN's target and when it reduces to DQN's",
+    statement=r"""
+The Double DQN target is $y = r + \gamma_t\, Q(s', a^*; \theta^-)$ with $a^*$ a maximizer of
+the *online* values $Q(s', \cdot\,; \theta)$: the online network selects and the target network
+evaluates. When the online and target values are equal it is the DQN target
+$y = r + \gamma_t \max_a Q(s', a; \theta^-)$.
+""",
+    source=f"{NOTES}; {VAN_HASSELT}, equation (4); {MNIH}, equation (2)",
+    uses=("dqn_targets", "double_dqn_targets"),
+    strategy=_q_batches(),
+    chapter="dqn",
+)
+def check_double_dqn_reduces(ex: dict[str, Any], impl: Any) -> None:
+    r, d, qt, qo = ex["r_t"], ex["discount_t"], ex["q_t_target"], ex["q_t_online"]
+    B, A = qt.shape
+    scale = _sup(r) + _sup(qt) + _sup(qo)
+    y = _array(
+        call(impl, "double_dqn_targets", r.copy(), d.copy(), qt.copy(), qo.copy()), (B,), "double_dqn_targets"
+    )
+    # tie-aware: y must be r + d q_target(a) for some maximizer a of the online values
+    candidates = np.where(qo == qo.max(axis=1, keepdims=True), r[:, None] + d[:, None] * qt, np.inf)
+    gap = np.min(np.abs(candidates - y[:, None]), axis=1)
+    tol = RTOL * (1.0 + scale)
+    if np.any(gap > tol):
+        b = int(np.argmax(gap))
+        raise TheoremViolation(
+            f"row {b}: double_dqn_targets = {y[b]!r}, but r + gamma Q_target(s', a) for the online "
+            f"maximizers a is {fmt(candidates[b][np.isfinite(candidates[b])])}"
+        )
+    dqn = r + d * qt.max(axis=1)
+    y_same = _array(
+        call(impl, "double_dqn_targets", r.copy(), d.copy(), qt.copy(), qt.copy()), (B,), "double"
+    )
+    _close(y_same, dqn, scale, "double_dqn_targets with online = target")
+    y_dqn = _array(call(impl, "dqn_targets", r.copy(), d.copy(), qt.copy()), (B,), "dqn_targets")
+    _close(y_dqn, dqn, scale, "dqn_targets", f" (r + gamma max_a Q_target for q_t = {fmt(qt)})")
+
+
+# ---------------------------------------------------------------------------- Huber
+@theorem(
+    id="huber-is-clipped-error",
+    title="The Huber loss's gradient is the clipped TD error",
+    statement=r"""
+The Huber loss $L_\kappa(\delta) = \tfrac12\delta^2$ for $|\delta| \le \kappa$ and
+$\kappa(|\delta| - \tfrac12\kappa)$ otherwise is the loss with $L_\kappa(0) = 0$ whose derivative is
+the clipped error: $L_\kappa'(\delta) = \operatorname{clip}(\delta, -\kappa, \kappa)$. With
+$\kappa = 1$ this is DQN's error clipping; `huber_grad` returns it and central differences
+of `huber_loss` agree with it.
+""",
+    source=f"{NOTES}; {MNIH}, Methods (error clipping); Huber (1964)",
+    uses=("huber_loss", "huber_grad"),
+    strategy=_deltas(),
+    chapter="dqn",
+)
+def check_huber_is_clipped_error(ex: dict[str, Any], impl: Any) -> None:
+    delta, kappa = ex["delta"], ex["kappa"]
+    clipped = np.clip(delta, -kappa, kappa)
+    g = _array(call(impl, "huber_grad", delta.copy(), kappa), delta.shape, "huber_grad")
+    _close(g, clipped, 0.0, "huber_grad", f" (clip(delta, -{kappa}, {kappa}) for delta = {fmt(delta)})")
+    zero = _array(call(impl, "huber_loss", np.zeros(1), kappa), (1,), "huber_loss(0)")
+    if zero[0] != 0.0:
+        raise TheoremViolation(f"huber_loss(0) = {zero[0]!r}, expected 0")
+    # Central differences with step h: exact (up to rounding) on each quadratic or linear
+    # piece; a step straddling a kink +-kappa errs by at most h / 4 (the curvature jumps by 1
+    # over a width h). Rounding: L up to 5e5 (|delta| <= 1e3), so eps * L / h <= 1e-16 * 5e5 / h.
+    h = 1e-4 * max(1.0, kappa)
+    up = _array(call(impl, "huber_loss", delta + h, kappa), delta.shape, "huber_loss")
+    down = _array(call(impl, "huber_loss", delta - h, kappa), delta.shape, "huber_loss")
+    fd = (up - down) / (2 * h)
+    tol = h / 4 + 1e-16 * (1.0 + float(np.max(delta**2))) / h + 1e-9
+    bad = np.abs(fd - clipped) > tol
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        raise TheoremViolation(
+            f"central difference of huber_loss at delta = {delta[i]!r} (kappa = {kappa}) is {fd[i]!r}, "
+            f"expected the clipped error {clipped[i]!r} (tolerance {tol:.3g})"
+        )
+
+
+# ---------------------------------------------------------------------------- dueling
+@theorem(
+    id="dueling-identifiability",
+    title="The dueling aggregators make the value identifiable",
+    statement=r"""
+With the mean aggregator $Q(s, a) = V(s) + A(s, a) - \frac{1}{|\mathcal A|}\sum_{a'} A(s, a')$,
+the mean of $Q(s, \cdot)$ over the actions is $V(s)$ and adding a constant $c$ to every advantage
+leaves $Q$ unchanged; with the max aggregator
+$Q(s, a) = V(s) + A(s, a) - \max_{a'} A(s, a')$, $\max_a Q(s, a) = V(s)$, the greedy actions of
+$Q$ are those of $A$, and $Q$ is again unchanged by $A + c$.
+""",
+    source=f"{NOTES}; {WANG}, equations (8) and (9)",
+    uses=("dueling_q",),
+    strategy=_dueling(),
+    chapter="dqn",
+)
+def check_dueling_identifiability(ex: dict[str, Any], impl: Any) -> None:
+    v, adv, c = ex["v"], ex["adv"], ex["c"]
+    scale = _sup(v) + 2 * _sup(adv) + abs(c)
+    for agg in ("mean", "max"):
+        q = _array(call(impl, "dueling_q", v.copy(), adv.copy(), agg), adv.shape, f"dueling_q({agg!r})")
+        shifted = _array(call(impl, "dueling_q", v.copy(), adv + c, agg), adv.shape, f"dueling_q({agg!r})")
+        _close(shifted, q, scale, f"dueling_q(v, adv + {c!r}, {agg!r})", f", Q for adv = {fmt(adv)}")
+        recovered = q.mean(axis=1) if agg == "mean" else q.max(axis=1)
+        _close(recovered, v, scale, f"the {agg} over actions of dueling_q(v, adv, {agg!r})", " (V)")
+        # Q - V is A less its mean (or its max): the advantages are recovered up to the constant,
+        # so with max the gaps to the greedy action, hence the greedy actions, are those of A
+        base = adv.mean(axis=1, keepdims=True) if agg == "mean" else adv.max(axis=1, keepdims=True)
+        _close(q - recovered[:, None], adv - base, scale, f"Q - V ({agg})", f" for adv = {fmt(adv)}")
+
+
+# ---------------------------------------------------------------------------- target updates
+@theorem(
+    id="target-updates",
+    title="Hard and soft target-network updates",
+    statement=r"""
+The soft update $\theta^- \leftarrow (1-\tau)\theta^- + \tau\theta$ is the hard copy for $\tau = 1$,
+the identity for $\tau = 0$, and after $k$ updates towards a fixed $\theta$ leaves
+$\theta^- - \theta$ multiplied by $(1-\tau)^k$. The hard update every $C$ steps holds at step $t$ the
+online parameters of step $C\lfloor t/C \rfloor$.
+""",
+    source=f"{NOTES}; {MNIH}, Algorithm 1; Lillicrap et al. (2016), Algorithm 1",
+    uses=("polyak_update", "hard_update"),
+    strategy=_updates(),
+    chapter="dqn",
+)
+def check_target_updates(ex: dict[str, Any], impl: Any) -> None:
+    target, online, tau, k = ex["target"], ex["online"], ex["tau"], ex["k"]
+    scale = _sup(target) + _sup(online)
+    shape = target.shape
+    for t, want in ((1.0, online), (0.0, target)):
+        got = _array(call(impl, "polyak_update", target.copy(), online.copy(), t), shape, "polyak_update")
+        _close(got, want, scale, f"polyak_update with tau = {t}")
+    x = target.copy()
+    for _ in range(k):
+        x = _array(call(impl, "polyak_update", x, online.copy(), tau), shape, "polyak_update")
+    _close(
+        x - online,
+        (1 - tau) ** k * (target - online),
+        scale,
+        f"{k} polyak updates minus theta (tau = {tau!r})",
+    )
+    onlines, period = ex["onlines"], ex["period"]
+    x = target.copy()
+    for step in range(1, len(onlines) + 1):
+        x = _array(call(impl, "hard_update", x, onlines[step - 1].copy(), step, period), shape, "hard_update")
+        copied = (step // period) * period
+        want = target if copied == 0 else onlines[copied - 1]
+        _close(x, want, scale, f"the target after hard_update at step {step} (period {period})")
+
+
+# ---------------------------------------------------------------------------- n-step targets
+@theorem(
+    id="n-step-targets",
+    title="Multi-step targets stop at episode ends",
+    statement=r"""
+On a replay stream spanning several episodes, the $n$-step target of step $i$,
+$y_i = \sum_{k=0}^{m-1}\gamma^k r_{i+k} + \gamma^m (1 - \text{terminated}_{i+m-1}) \max_a Q(s'_{i+m-1}, a)$
+with $m \le n$ steps that never cross an episode end, equals the $n$-step return $G_{i:i+n}$
+of `n_step_return` on each episode (bootstrapping from the last observation at a truncation, not
+at a termination); with $n = 1$ it is the DQN target, and with $n \ge T$ on a terminated episode of
+$T$ steps the Monte Carlo return.
+""",
+    source=f"{NOTES}; Sutton & Barto (2018), equation (7.1); Hessel et al. (2018), equation (2)",
+    uses=("n_step_targets",),
+    strategy=_streams(),
+    chapter="dqn",
+)
+def check_n_step_targets(ex: dict[str, Any], impl: Any) -> None:
+    r, term, trunc, q, gamma, n = (
+        ex[k] for k in ("r_t", "terminated_t", "truncated_t", "q_next_t", "gamma", "n")
+    )
+    T = r.size
+    v = q.max(axis=1)
+    d = gamma * (1.0 - term)
+    scale = T * (_sup(r) + _sup(q))
+
+    def targets(steps: int) -> np.ndarray:
+        out = call(impl, "n_step_targets", r.copy(), term.copy(), trunc.copy(), q.copy(), gamma, steps)
+        return _array(out, (T,), f"n_step_targets(n={steps})")
+
+    y = targets(n)
+    ends = np.flatnonzero(term | trunc | (np.arange(T) == T - 1))
+    start = 0
+    for end in ends.tolist():  # episode [start, end]
+        seg = slice(start, end + 1)
+        want = ref.n_step_return(r[seg], d[seg], v[seg], n)
+        _close(
+            y[seg],
+            want,
+            scale,
+            f"n_step_targets over steps {start}..{end}",
+            " (n_step_return of the episode)",
+        )
+        if term[end]:  # the Monte Carlo return, written out, for n >= the episode's length
+            mc = targets(T)[seg]
+            want_mc = [sum(gamma**k * r[i + k] for k in range(end - i + 1)) for i in range(start, end + 1)]
+            _close(
+                mc, np.array(want_mc), scale, f"n_step_targets(n={T}) on steps {start}..{end}", " (MC return)"
+            )
+        start = end + 1
+    _close(targets(1), r + d * v, scale, "n_step_targets(n=1)", " (the DQN target)")
+
+
+# ---------------------------------------------------------------------------- prioritized replay
+@theorem(
+    id="per-probabilities",
+    title="Prioritized replay's sampling distribution",
+    statement=r"""
+$P(i) = p_i^\alpha / \sum_k p_k^\alpha$ is a probability distribution with
+$P(i)/P(j) = (p_i/p_j)^\alpha$: it keeps the order of the priorities, $\alpha = 0$ is uniform
+replay and $\alpha = 1$ is proportional to the priorities.
+""",
+    source=f"{NOTES}; {SCHAUL}, equation (1)",
+    uses=("per_probabilities",),
+    strategy=_priorities(),
+    chapter="dqn",
+)
+def check_per_probabilities(ex: dict[str, Any], impl: Any) -> None:
+    p, alpha = ex["priorities"], ex["alpha"]
+    N = p.size
+    P = _array(call(impl, "per_probabilities", p.copy(), alpha), (N,), "per_probabilities")
+    if np.any(P <= 0) or abs(P.sum() - 1.0) > 1e-12 * N:
+        raise TheoremViolation(f"per_probabilities = {fmt(P)} is not a distribution with positive entries")
+    # log P_i - log P_j = alpha (log p_i - log p_j); logs of numbers in [1e-6, 1e6], so a
+    # relative rounding error of 1e-15 in each P_i gives an absolute one of about 1e-15 here.
+    logs = np.log(P) - np.log(P)[0]
+    _close(logs, alpha * (np.log(p) - np.log(p)[0]), 0.0, "log P(i) - log P(0)", f" for p = {fmt(p)}")
+    uniform = _array(call(impl, "per_probabilities", p.copy(), 0.0), (N,), "per_probabilities(alpha=0)")
+    _close(uniform, np.full(N, 1.0 / N), 0.0, "per_probabilities with alpha = 0")
+
+
+@theorem(
+    id="per-weights-unbiased",
+    title="Importance weights with beta = 1 correct prioritized sampling",
+    statement=r"""
+With $w_i = (N P(i))^{-\beta} / \max_k (N P(k))^{-\beta}$ and $\beta = 1$, the weighted expectation of
+any per-sample loss under prioritized sampling is its uniform expectation up to the
+normalization: $\sum_i P(i)\, w_i L_i = c \cdot \frac1N \sum_i L_i$ with $c = N \min_k P(k)$;
+$\max_i w_i = 1$, and $\beta = 0$ gives $w_i = 1$.
+""",
+    source=f"{NOTES}; {SCHAUL}, section 3.4",
+    uses=("per_weights",),
+    strategy=_priorities(),
+    chapter="dqn",
+)
+def check_per_weights_unbiased(ex: dict[str, Any], impl: Any) -> None:
+    p, alpha, L = ex["priorities"], ex["alpha"], ex["losses"]
+    N = p.size
+    P = p**alpha / np.sum(p**alpha)  # any positive distribution: the statement holds for every P
+    w = _array(call(impl, "per_weights", P.copy(), 1.0), (N,), "per_weights(beta=1)")
+    if abs(w.max() - 1.0) > 1e-12:
+        raise TheoremViolation(f"per_weights = {fmt(w)} is not normalized by its maximum")
+    weighted = float(np.sum(P * w * L))  # exact expectation under P: the sum over all N items
+    uniform = N * P.min() * float(np.mean(L))
+    _close(
+        np.array([weighted]),
+        np.array([uniform]),
+        _sup(L),
+        "sum_i P(i) w_i L_i",
+        " (c times the uniform mean)",
+    )
+    ones = _array(call(impl, "per_weights", P.copy(), 0.0), (N,), "per_weights(beta=0)")
+    _close(ones, np.ones(N), 0.0, "per_weights with beta = 0")
+
+
+# ---------------------------------------------------------------------------- C51
+@theorem(
+    id="categorical-projection",
+    title="The categorical projection preserves mass and mean",
+    statement=r"""
+The C51 projection $\Phi\hat{\mathcal T}Z$ of the distribution of $r + \gamma_t Z$ onto the support
+$z_1 < \dots < z_K$ is a probability distribution on the support (non-negative, total mass 1), is
+the identity on distributions already on it ($r = 0$, $\gamma_t = 1$), and its mean is that of the
+shifted atoms clipped to $[V_{\min}, V_{\max}]$: so it preserves the mean $r + \gamma_t \mathbb E Z$
+when all shifted atoms $r + \gamma_t z_j$ lie inside $[V_{\min}, V_{\max}]$.
+""",
+    source=f"{NOTES}; {BELLEMARE}, Algorithm 1 and equation (7)",
+    uses=("categorical_projection",),
+    strategy=_distributions(),
+    chapter="dqn",
+)
+def check_categorical_projection(ex: dict[str, Any], impl: Any) -> None:
+    z, p, r, d = ex["z"], ex["p_t"], ex["r_t"], ex["discount_t"]
+    B, K = p.shape
+    scale = _sup(z) + _sup(r)
+    m = _array(
+        call(impl, "categorical_projection", z.copy(), p.copy(), r.copy(), d.copy()), (B, K), "projection"
+    )
+    if np.any(m < -1e-12):
+        raise TheoremViolation(f"the projection has negative probabilities: {fmt(m)}")
+    _close(
+        m.sum(axis=1), np.ones(B), 0.0, "the projection's total mass", f" for r = {fmt(r)}, gamma = {fmt(d)}"
+    )
+    shifted = np.clip(r[:, None] + d[:, None] * z, z[0], z[-1])
+    _close(
+        m @ z, (p * shifted).sum(axis=1), scale, "the projection's mean", " (the mean of the clipped atoms)"
+    )
+    same = _array(
+        call(impl, "categorical_projection", z.copy(), p.copy(), np.zeros(B), np.ones(B)),
+        (B, K),
+        "projection",
+    )
+    _close(same, p, 0.0, "the projection with r = 0, gamma = 1", " (the distribution itself)")
+
+
+# ---------------------------------------------------------------------------- the sum tree
+@st.composite
+def _tree_operations(draw: Any) -> dict[str, Any]:
+    capacity = draw(st.integers(1, 9))
+    priority = st.one_of(st.integers(0, 4).map(float), st.floats(0.0, 1e6))
+    ops = draw(st.lists(st.tuples(st.integers(0, capacity - 1), priority), min_size=1, max_size=12))
+    return {"capacity": capacity, "operations": ops}
+
+
+def _tree(impl: Any, capacity: int) -> Any:
+    tree = call(impl, "SumTree", capacity)
+    for attr in ("update", "find", "nodes", "first_leaf"):
+        if not hasattr(tree, attr):
+            raise TheoremViolation(f"SumTree has no {attr!r}")
+    return tree
+
+
+@theorem(
+    id="sum-tree-invariant",
+    title="The sum tree keeps every node the sum of its children",
+    statement=r"""
+After any sequence of inserts, updates and overwrites of priorities $p_i \ge 0$, every internal
+node of the sum tree is the sum of its two children, the leaves are the latest priorities and
+the root is the total priority $\sum_i p_i$.
+""",
+    source=f"{NOTES}; {SCHAUL}, appendix B.2.1",
+    uses=("SumTree",),
+    strategy=_tree_operations(),
+    chapter="dqn",
+)
+def check_sum_tree_invariant(ex: dict[str, Any], impl: Any) -> None:
+    capacity = ex["capacity"]
+    tree = _tree(impl, capacity)
+    latest = np.zeros(capacity)
+    L = int(tree.first_leaf)
+    if L < capacity or L & (L - 1):
+        raise TheoremViolation(f"SumTree({capacity}).first_leaf = {L} is not a power of two >= the capacity")
+    for step, (i, p) in enumerate(ex["operations"]):
+        tree.update(i, p)
+        latest[i] = p
+        nodes = np.asarray(tree.nodes, dtype=float)
+        if nodes.shape != (2 * L,):
+            raise TheoremViolation(f"SumTree.nodes has shape {nodes.shape}, expected ({2 * L},)")
+        if not np.array_equal(nodes[L : L + capacity], latest) or np.any(nodes[L + capacity :] != 0):
+            raise TheoremViolation(
+                f"after operation {step} (p[{i}] = {p!r}) the leaves are {fmt(nodes[L:])}, "
+                f"the priorities {fmt(latest)}"
+            )
+        k = np.arange(1, L)
+        # each node is computed as the float sum of its children: equal up to one rounding
+        bad = np.abs(nodes[k] - (nodes[2 * k] + nodes[2 * k + 1])) > 1e-15 * (1 + nodes[k])
+        if np.any(bad):
+            j = int(k[bad][0])
+            raise TheoremViolation(
+                f"after operation {step} node {j} = {nodes[j]!r}, but its children sum to "
+                f"{nodes[2 * j] + nodes[2 * j + 1]!r} (nodes {fmt(nodes)})"
+            )
+        # the root against the exact sum: log2 L roundings of relative size 1e-16 each
+        if abs(tree.total - math.fsum(latest)) > 1e-14 * (1 + math.fsum(latest)):
+            raise TheoremViolation(f"after operation {step} the root is {tree.total!r}, the total {math.fsum(latest)!r}")
+
+
+@st.composite
+def _integer_priorities(draw: Any) -> dict[str, Any]:
+    capacity = draw(st.integers(1, 9))
+    p = draw(st.lists(st.integers(0, 5), min_size=capacity, max_size=capacity))
+    p[draw(st.integers(0, capacity - 1))] += 1  # a positive total
+    # the priorities first inserted, then overwritten by p (as after a learning step)
+    first = draw(st.lists(st.one_of(st.just(0.0), st.floats(0.0, 10.0)), min_size=capacity, max_size=capacity))
+    return {"first": first, "priorities": p, "per_unit": draw(st.integers(1, 4))}
+
+
+@theorem(
+    id="per-sampling-distribution",
+    title="Stratified inverse-CDF sampling from the sum tree",
+    statement=r"""
+After any priorities are overwritten by $p_i$, walking the sum tree from the root with the masses $u_k = (k + \tfrac12)\,\sum_i p_i / M$,
+$k = 0, \dots, M-1$, lands on leaf $i$ exactly $M P(i)$ times, $P(i) = p_i / \sum_k p_k$, whenever
+these are integers: the tree samples the prioritized distribution, never a leaf of priority 0, and
+equal priorities ($\alpha = 0$) give uniform sampling.
+""",
+    source=f"{NOTES}; {SCHAUL}, section 3.3 and appendix B.2.1",
+    uses=("SumTree",),
+    strategy=_integer_priorities(),
+    chapter="dqn",
+)
+def check_per_sampling_distribution(ex: dict[str, Any], impl: Any) -> None:
+    p, per_unit = np.array(ex["priorities"], dtype=float), ex["per_unit"]
+    capacity = p.size
+    tree = _tree(impl, capacity)
+    for i, x in enumerate(ex["first"]):
+        tree.update(i, float(x))
+    for i, x in enumerate(p):
+        tree.update(i, float(x))
+    total = int(p.sum())
+    M = total * per_unit  # M P(i) = per_unit * p_i: integers
+    # the midpoints of M equal strata, u_k = (k + 1/2) / per_unit: at least 1 / (2 per_unit) from every
+    # integer prefix sum, so no rounding can move one across a leaf's boundary
+    u = (np.arange(M) + 0.5) * (total / M)
+    leaves = np.asarray(tree.find(u))
+    if leaves.shape != (M,) or not np.issubdtype(leaves.dtype, np.integer) or np.any((leaves < 0) | (leaves >= capacity)):
+        raise TheoremViolation(f"SumTree.find returned {fmt(leaves)}, not {M} leaf indices in 0..{capacity - 1}")
+    counts = np.bincount(leaves, minlength=capacity)
+    if not np.array_equal(counts, per_unit * p.astype(np.int64)):
+        raise TheoremViolation(
+            f"with priorities {fmt(p)}, {M} stratified masses found the leaves {fmt(counts)} times, "
+            f"expected M P(i) = {fmt(per_unit * p)}"
+        )
+    uniform = _tree(impl, capacity)
+    for i in range(capacity):
+        uniform.update(i, 1.0)
+    counts = np.bincount(np.asarray(uniform.find((np.arange(capacity) + 0.5))), minlength=capacity)
+    if not np.array_equal(counts, np.ones(capacity, dtype=np.int64)):
+        raise TheoremViolation(f"equal priorities: the leaves were found {fmt(counts)} times, expected once each")

@@ -1,0 +1,523 @@
+"""Theorems of Monte Carlo tree search (the notes' deep-dive, section 4), judged by exact minimax.
+
+Every check raises TheoremViolation when its statement is false for ``impl``;
+``tests/test_mcts_checks_can_fail.py`` shows each one catching a plausible bug. The oracle
+is plain minimax, written here over the explicit trees of :class:`reference.TreeGame`
+(the inputs: a game tree is data, like an MDP), never the implementation's own search.
+
+Randomness comes from a seed in the example, so a counterexample replays exactly. The one
+statistical check, ``uct-finds-minimax``, states its bound: see :data:`UCT_RUNS`.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from typing import Any
+
+import numpy as np
+import sympy
+from hypothesis import strategies as st
+
+import reference as ref
+
+from . import symbolic_bandits as sb
+from ._judging import call, fmt
+from .registry import TheoremViolation, theorem
+
+NOTES = "CS229 notes, deep-dive section 4 (Monte Carlo tree search, UCT, AlphaGo's PUCT)"
+KOCSIS = "Kocsis and Szepesvari (2006), Bandit based Monte-Carlo planning"
+BROWNE = "Browne et al. (2012), A survey of Monte Carlo tree search methods, Algorithm 2"
+SILVER = "Silver et al. (2016), Mastering the game of Go with deep neural networks and tree search, Methods"
+
+#: uct-finds-minimax: simulations per node of the tree, independent searches per example,
+#: and the number of those that may miss a minimax-optimal move. If one search misses with
+#: probability p <= 0.01, at least UCT_MAX_MISSES + 1 = 4 misses of 8 happen with
+#: probability at most C(8, 4) p^4 <= 7e-7 per example (4e-5 over 60 examples).
+#: Measured: 0 misses in 6000 searches (300 random trees x 20) at this budget.
+UCT_BUDGET_PER_NODE = 10
+UCT_RUNS = 8
+UCT_MAX_MISSES = 3
+#: PUCT's exploration constant in the checks (the reference's default, AlphaZero's c_init).
+PUCT_C = 1.25
+
+
+# ---------------------------------------------------------------------------- the oracle
+def minimax(tree: Any, n_players: int = 2, depth: int = 0) -> float:
+    """The value to player 0 of an explicit tree, by plain minimax (no pruning, no table):
+    player 0 maximizes; in a two-player tree player 1 (odd depths) minimizes."""
+    if not isinstance(tree, list):
+        return float(tree)
+    values = [minimax(sub, n_players, depth + 1) for sub in tree]
+    return min(values) if n_players == 2 and depth % 2 == 1 else max(values)
+
+
+def optimal_root_moves(tree: list[Any], n_players: int = 2) -> set[int]:
+    """The root moves of maximal minimax value to player 0 (ties: all of them)."""
+    values = [minimax(sub, n_players, 1) for sub in tree]
+    return {a for a, v in enumerate(values) if v == max(values)}
+
+
+def _nodes(tree: Any, path: tuple[int, ...] = ()) -> list[tuple[tuple[int, ...], Any]]:
+    """Every (path, subtree) of the tree, root first."""
+    out = [(path, tree)]
+    if isinstance(tree, list):
+        for a, sub in enumerate(tree):
+            out += _nodes(sub, (*path, a))
+    return out
+
+
+def _size(tree: Any) -> int:
+    return len(_nodes(tree))
+
+
+@cache
+def _ttt_minimax(state: tuple[int, ...]) -> float:
+    """Tic-tac-toe's value for the player to move, by plain memoized minimax on the reference's rules."""
+    game = ref.TicTacToe()
+    if game.is_terminal(state):
+        return game.outcome(state, game.to_play(state))
+    return max(-_ttt_minimax(game.next_state(state, a)) for a in game.legal_actions(state))
+
+
+# ---------------------------------------------------------------------------- strategies
+_PM = st.sampled_from([-1.0, 0.0, 1.0])
+_QUARTERS = st.integers(0, 4).map(lambda i: i / 4)
+
+
+@st.composite
+def _tree(draw: Any, depth: int = 4, leaves: Any = None, root: bool = True) -> Any:
+    """A random game tree of depth <= ``depth`` and branching 1..3, leaves drawn from ``leaves``."""
+    if depth == 0 or (not root and draw(st.integers(0, 3)) == 0):
+        return draw(leaves)
+    k = draw(st.integers(1, 3))
+    return [draw(_tree(depth - 1, leaves, False)) for _ in range(k)]
+
+
+def _leaves(draw: Any) -> Any:
+    return _PM if draw(st.booleans()) else _QUARTERS
+
+
+@st.composite
+def _backup_examples(draw: Any) -> dict[str, Any]:
+    tree = draw(_tree(3, _leaves(draw)))
+    n_leaves = sum(1 for _, sub in _nodes(tree) if not isinstance(sub, list))
+    ops = draw(
+        st.lists(
+            st.tuples(st.integers(0, n_leaves - 1), st.floats(-1, 1, allow_subnormal=False)),
+            min_size=1,
+            max_size=12,
+        )
+    )
+    return {
+        "tree": tree,
+        "n_players": draw(st.sampled_from([1, 2])),
+        "backups": ops,
+        "n_simulations": draw(st.integers(1, 60)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+@st.composite
+def _bandit_tree_examples(draw: Any) -> dict[str, Any]:
+    k = draw(st.integers(1, 5))
+    if draw(st.booleans()):  # quarters: equal arms and so ties are common
+        leaves = draw(st.lists(_QUARTERS, min_size=k, max_size=k))
+    else:
+        leaves = draw(st.lists(st.floats(0, 1, allow_subnormal=False), min_size=k, max_size=k))
+    return {"leaves": leaves, "steps": draw(st.integers(1, 40)), "seed": draw(st.integers(0, 2**32 - 1))}
+
+
+@st.composite
+def _tree_examples(draw: Any, win_draw_loss: bool = False) -> dict[str, Any]:
+    return {
+        "tree": draw(_tree(4, _PM if win_draw_loss else _leaves(draw))),
+        "n_players": draw(st.sampled_from([1, 2, 2])),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+@st.composite
+def _negamax_examples(draw: Any) -> dict[str, Any]:
+    ex = draw(_tree_examples())
+    del ex["seed"]
+    # The empty board (a whole solve, the slowest case) in about one example in ten.
+    ex["tictactoe_moves"] = [] if draw(st.integers(0, 9)) == 0 else draw(st.lists(st.integers(0, 8), min_size=1, max_size=9))
+    return ex
+
+
+@st.composite
+def _ucb1_examples(draw: Any) -> dict[str, Any]:
+    t = draw(st.integers(1, 10**7))
+    return {"q": draw(st.floats(-1, 1)), "t": t, "n": draw(st.integers(1, t))}
+
+
+# ---------------------------------------------------------------------------- helpers
+def _movers(path: tuple[int, ...], n_players: int) -> list[int]:
+    """The player who chose each edge of ``path`` (player 0 at the root)."""
+    return [i % 2 if n_players == 2 else 0 for i in range(len(path))]
+
+
+def _node_stats(node: Any, what: str) -> tuple[int, float]:
+    n, q = getattr(node, "N", None), getattr(node, "Q", None)
+    if not isinstance(n, (int, np.integer)) or not isinstance(q, (float, int, np.floating)):
+        raise TheoremViolation(f"{what} has no integer N and real Q: N = {n!r}, Q = {q!r}")
+    return int(n), float(q)
+
+
+def _root_counts(root: Any, k: int, what: str) -> tuple[np.ndarray, np.ndarray]:
+    children = getattr(root, "children", None)
+    if not isinstance(children, dict) or not set(children) <= set(range(k)):
+        raise TheoremViolation(f"{what}: the root's children must be a dict keyed by actions 0..{k - 1}")
+    N, Q = np.zeros(k, dtype=np.int64), np.zeros(k)
+    for a, child in children.items():
+        N[a], Q[a] = _node_stats(child, f"{what}, child {a}")
+    return N, Q
+
+
+# ---------------------------------------------------------------------------- backups
+@theorem(
+    id="mcts-backup-is-mean",
+    title="After any sequence of backups a node's value is the mean of the returns through it",
+    statement=r"""
+Backing up returns $G^{(1)}, \dots, G^{(m)}$ along paths through an edge $(s, a)$ with
+$N(s, a) \leftarrow N(s, a) + 1$, $Q(s, a) \leftarrow Q(s, a) + (G - Q(s, a)) / N(s, a)$
+leaves $N(s, a) = m$ and $Q(s, a) = \frac1m \sum_{j \le m} G^{(j)}_{\mathrm{mover}}$, the mean
+return to the player who chose $a$ ($G$ for player 0 and $-G$ for player 1 in a zero-sum
+game). Checked on random sequences of backups along the paths of a random tree, and on the
+tree `uct_search` grows: every node's $N$ is the number of simulations whose leaf lies at or
+below it, and its $Q$ the mean of their returns from its mover's side.
+""",
+    source=f"{NOTES} (the backup step); {BROWNE}; Sutton & Barto (2018), equation (2.3)",
+    uses=("mcts_backup", "uct_search"),
+    strategy=_backup_examples(),
+    chapter="mcts",
+)
+def check_backup_is_mean(ex: dict[str, Any], impl: Any) -> None:
+    tree, n_players = ex["tree"], ex["n_players"]
+    leaves = [p for p, sub in _nodes(tree) if not isinstance(sub, list)]
+    # A state machine over the tree's edges: each step backs one return up one root-to-leaf path.
+    Q: dict[tuple[int, ...], float] = {}
+    N: dict[tuple[int, ...], int] = {}
+    returns: dict[tuple[int, ...], list[float]] = {}
+    for step, (leaf, g) in enumerate(ex["backups"]):
+        path = leaves[leaf]
+        edges = [path[: i + 1] for i in range(len(path))]
+        movers = _movers(path, n_players)
+        q_in, n_in = [Q.get(e, 0.0) for e in edges], [N.get(e, 0) for e in edges]
+        out = call(impl, "mcts_backup", list(q_in), list(n_in), list(movers), float(g))
+        try:
+            q_out, n_out = (list(np.asarray(x).tolist()) for x in out)
+        except (TypeError, ValueError) as exc:
+            raise TheoremViolation(f"mcts_backup returned {out!r}, not (values, counts)") from exc
+        if len(q_out) != len(edges) or len(n_out) != len(edges):
+            raise TheoremViolation(f"mcts_backup returned {len(q_out)} values for a path of {len(edges)} edges")
+        for e, m, qe, ne in zip(edges, movers, q_out, n_out, strict=True):
+            returns.setdefault(e, []).append(g if m == 0 else -g)
+            Q[e], N[e] = float(qe), int(ne)
+            mean = float(np.mean(returns[e]))
+            if N[e] != len(returns[e]) or abs(Q[e] - mean) > 1e-9:
+                raise TheoremViolation(
+                    f"after backup {step} (return {g!r} to player 0 along {path}), edge {e} chosen by player "
+                    f"{m} has N = {N[e]}, Q = {Q[e]!r}; its {len(returns[e])} returns {fmt(returns[e])} "
+                    f"have mean {mean!r}"
+                )
+    # The same invariant on the tree that UCT grows, from the returns its rollouts produced.
+    game = ref.TreeGame(tree, n_players)
+    log: list[tuple[tuple[int, ...], float]] = []
+
+    def rollout(game: Any, state: Any, rng: np.random.Generator) -> float:
+        g = ref.random_rollout(game, state, rng)
+        log.append((state, g))
+        return g
+
+    rng = np.random.default_rng(ex["seed"])
+    root = call(impl, "uct_search", game, (), ex["n_simulations"], rng, rollout=rollout)
+    stack = [((), root, None)]
+    while stack:
+        path, node, mover = stack.pop()
+        n, q = _node_stats(node, f"the node at {path}")
+        through = [g if mover in (None, 0) else -g for leaf, g in log if leaf[: len(path)] == path]
+        if n != len(through):
+            raise TheoremViolation(
+                f"after {ex['n_simulations']} simulations the node at {path} has N = {n}, but "
+                f"{len(through)} simulations ended at or below it"
+            )
+        if path and abs(q - float(np.mean(through))) > 1e-9:
+            raise TheoremViolation(
+                f"the node at {path} has Q = {q!r}; the returns through it to its mover (player {mover}) "
+                f"are {fmt(through)}, mean {float(np.mean(through))!r}"
+            )
+        for a, child in getattr(node, "children", {}).items():
+            stack.append(((*path, a), child, _movers((*path, a), n_players)[-1]))
+
+
+# ---------------------------------------------------------------------------- UCT = UCB1
+@theorem(
+    id="uct-at-the-root-is-ucb1",
+    title="On a depth-one tree UCT's choices are UCB1's",
+    statement=r"""
+On a tree whose root's $k$ moves end the game with payoffs $r_1, \dots, r_k \in [0, 1]$,
+simulation $t = 1, 2, \dots$ of UCT chooses $\arg\max_a Q(a) + \sqrt{2 \ln N / N(a)}$
+(every untried move first) with $N = t - 1$ the simulations so far: the choice of UCB1
+(`UCB` of the bandits chapter) on arms that pay $r_a$, with the same counts and means after
+every step. Ties are broken at random by both, so at each step UCT's move and the moves of
+`UCB` (256 draws from the same statistics) must all maximize the UCB1 score.
+""",
+    source=f"{KOCSIS}, section 2 (UCT is UCB1 at every node); Auer, Cesa-Bianchi and Fischer (2002), "
+    f"Figure 1; {NOTES}",
+    uses=("uct_search", "UCB"),
+    strategy=_bandit_tree_examples(),
+    chapter="mcts",
+)
+def check_uct_root_is_ucb1(ex: dict[str, Any], impl: Any) -> None:
+    r = [float(x) for x in ex["leaves"]]
+    k, M = len(r), 256
+    game = ref.TreeGame(list(r), n_players=1)
+    rng = np.random.default_rng(ex["seed"])
+    Nb, Sb = np.zeros(k), np.zeros(k)
+    root = None
+    ucb = call(impl, "UCB", math.sqrt(2.0))
+    for t in range(1, ex["steps"] + 1):
+        before = np.zeros(k, dtype=np.int64) if root is None else _root_counts(root, k, "uct_search")[0]
+        root = call(impl, "uct_search", game, (), 1, rng, root=root)
+        after, Q = _root_counts(root, k, "uct_search")
+        moved = np.flatnonzero(after - before)
+        if len(moved) != 1 or (after - before)[moved[0]] != 1:
+            raise TheoremViolation(f"simulation {t} changed the root counts from {fmt(before)} to {fmt(after)}")
+        a = int(moved[0])
+        Qb = np.where(Nb > 0, Sb / np.maximum(Nb, 1), 0.0)
+        state = ref.BanditState(np.tile(Qb, (M, 1)), np.tile(Nb, (M, 1)), np.tile(Sb, (M, 1)))
+        chosen = set(np.asarray(ucb.select(state, t, rng)).tolist())
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scores = np.where(Nb > 0, Qb + math.sqrt(2.0) * np.sqrt(math.log(max(t - 1, 1)) / Nb), np.inf)
+        # The maximizers of the UCB1 score, up to 1e-9 (rounding may order near-equal scores).
+        top = scores.max()
+        best = set(np.flatnonzero(scores == top if np.isinf(top) else scores >= top - 1e-9).tolist())
+        where = f"simulation {t} on payoffs {fmt(r)} (counts {fmt(Nb)}, means {fmt(Qb)}, UCB1 scores {fmt(scores)})"
+        if not chosen <= best:
+            raise TheoremViolation(f"{where}: UCB chose {sorted(chosen)}, UCB1's maximizers are {sorted(best)}")
+        if a not in best:
+            raise TheoremViolation(f"{where}: UCT chose move {a}, UCB1 chooses {sorted(chosen)}")
+        Nb[a] += 1
+        Sb[a] += r[a]
+        Qb = np.where(Nb > 0, Sb / np.maximum(Nb, 1), 0.0)
+        if not np.array_equal(after, Nb) or not np.allclose(Q, Qb, rtol=0, atol=1e-12):
+            raise TheoremViolation(
+                f"after {t} simulations UCT's root has N = {fmt(after)}, Q = {fmt(Q)}; UCB1's arms "
+                f"N = {fmt(Nb)}, Q = {fmt(Qb)}"
+            )
+
+
+# ---------------------------------------------------------------------------- UCT finds minimax
+@theorem(
+    id="uct-finds-minimax",
+    title="UCT with enough simulations chooses a minimax-optimal move",
+    statement=r"""
+On game trees of depth $\le 4$ and branching $\le 3$ with payoffs in $\{-1, 0, 1\}$ (two
+players alternating, or one player), UCT with
+$c = \sqrt 2$, random rollouts and a budget of $10$ simulations per node of the tree plays a
+most visited root move that is minimax-optimal (any of tied optimal moves counts) in at
+least 5 of 8 independent searches. UCT is consistent: its failure probability vanishes as the
+budget grows (Kocsis and Szepesvari 2006, Theorem 6). At this budget 0 of 6000 searches on
+300 random trees missed; if one search misses with probability $p \le 0.01$, the check fails
+with probability at most $\binom84 p^4 < 10^{-6}$. The budget is for gaps of at least 1
+between distinct values: with payoffs in steps of $\frac14$ it is not enough (3 of 300 trees
+hide a refutation at depth 4 that 140 simulations do not find).
+""",
+    source=f"{KOCSIS}, Theorem 6; {NOTES}",
+    uses=("uct_search", "best_action"),
+    strategy=_tree_examples(win_draw_loss=True),
+    chapter="mcts",
+)
+def check_uct_finds_minimax(ex: dict[str, Any], impl: Any) -> None:
+    tree, n_players = ex["tree"], ex["n_players"]
+    if not isinstance(tree, list):
+        return  # the root is a leaf: there is no move to choose
+    game = ref.TreeGame(tree, n_players)
+    best = optimal_root_moves(tree, n_players)
+    budget = UCT_BUDGET_PER_NODE * _size(tree)
+    rng = np.random.default_rng(ex["seed"])
+    chosen = []
+    for _ in range(UCT_RUNS):
+        root = call(impl, "uct_search", game, (), budget, rng)
+        chosen.append(int(call(impl, "best_action", root, rng)))
+    misses = sum(a not in best for a in chosen)
+    if misses > UCT_MAX_MISSES:
+        values = [minimax(sub, n_players, 1) for sub in tree]
+        raise TheoremViolation(
+            f"UCT with {budget} simulations chose root moves {chosen} in {UCT_RUNS} searches; the "
+            f"minimax values of the moves are {values}, optimal {sorted(best)}: {misses} misses"
+        )
+
+
+# ---------------------------------------------------------------------------- PUCT
+def puct_exploration_budget(k: int, c: float = PUCT_C, value_range: float = 1.0) -> int:
+    """Simulations after which PUCT with a uniform prior has tried each of the root's ``k`` moves.
+
+    An untried move scores c (1/k) sqrt(N); a tried one at most v_max + c (1/k) sqrt(N) / 2.
+    Once c sqrt(N) / (2k) > v_max (N > (2 k v_max / c)^2) every simulation picks an untried
+    move while one is left, so floor((2 k v_max / c)^2) + 1 + k simulations try them all.
+    """
+    return math.floor((2 * k * value_range / c) ** 2) + 1 + k
+
+
+@theorem(
+    id="puct-with-exact-values",
+    title="PUCT with the exact value function tries every move and chooses an optimal one",
+    statement=r"""
+With a uniform prior $P(s, a) = 1/k$, the exact minimax value as its evaluator and payoffs in
+$[-1, 1]$, PUCT's selection $\arg\max_a Q(s, a) + c P(s, a) \sqrt{N(s)} / (1 + N(s, a))$ has
+visited each of the $k$ root moves after $B_k = \lfloor (2k/c)^2 \rfloor + 1 + k$ simulations
+(an untried move scores $c \sqrt{N} / k$, a tried one at most $1 + c \sqrt N / (2k)$). With
+$\max(B_k, 10 \times \text{nodes})$ simulations its most visited root move is minimax-optimal
+(ties count) at the root and at every child of the root of every random tree tried (depth
+$\le 4$, branching $\le 3$, one or two players, $c = 1.25$). The budget matters: the mean backs up the exact values of
+the exploratory moves below too, so after $B_k$ simulations alone PUCT missed at 45 positions of 1500
+random trees (measured); with the larger budget at none.
+""",
+    source=f"{SILVER} (PUCT selection, value network in place of rollouts); Silver et al. (2018), "
+    f"AlphaZero; {NOTES}",
+    uses=("puct_search", "best_action"),
+    strategy=_tree_examples(),
+    chapter="mcts",
+)
+def check_puct_exact(ex: dict[str, Any], impl: Any) -> None:
+    tree, n_players = ex["tree"], ex["n_players"]
+    rng = np.random.default_rng(ex["seed"])
+    for path, sub in _nodes(tree):
+        if not isinstance(sub, list) or len(path) > 1:  # the positions tried: the root and its children
+            continue
+        game = ref.TreeGame(sub, n_players)
+        player0_moves = n_players == 1 or len(path) % 2 == 0
+        # The subtree is a game of its own; its player 0 is whoever moves at ``path``.
+        if not player0_moves:
+            game = ref.TreeGame(_negated(sub), n_players)
+            sub = _negated(sub)
+
+        def evaluate(state: Any, game: Any = game, sub: Any = sub) -> tuple[np.ndarray, float]:
+            node = sub
+            for a in state:
+                node = node[a]
+            k = len(node) if isinstance(node, list) else 1
+            v = minimax(node, n_players, len(state))
+            return np.full(k, 1.0 / k), (v if game.to_play(state) == 0 else -v)
+
+        k = len(sub)
+        explore = puct_exploration_budget(k)
+        root = call(impl, "puct_search", game, (), explore, evaluate, rng, c=PUCT_C)
+        N, _ = _root_counts(root, k, "puct_search")
+        if np.any(N == 0):
+            raise TheoremViolation(
+                f"after {explore} simulations from {path} (k = {k} moves, uniform prior) PUCT left moves "
+                f"{np.flatnonzero(N == 0).tolist()} unvisited (counts {fmt(N)})"
+            )
+        budget = max(explore, UCT_BUDGET_PER_NODE * _size(sub))
+        root = call(impl, "puct_search", game, (), budget - explore, evaluate, rng, c=PUCT_C, root=root)
+        N, _ = _root_counts(root, k, "puct_search")
+        a = int(call(impl, "best_action", root, rng))
+        best = optimal_root_moves(sub, n_players)
+        if a not in best:
+            values = [minimax(s, n_players, 1) for s in sub]
+            raise TheoremViolation(
+                f"at {path} PUCT with exact values chose move {a} (counts {fmt(N)}); the moves' values "
+                f"to the player moving are {values}, optimal {sorted(best)}"
+            )
+
+
+def _negated(tree: Any) -> Any:
+    return [_negated(s) for s in tree] if isinstance(tree, list) else -float(tree)
+
+
+# ---------------------------------------------------------------------------- UCB1 and Hoeffding
+@theorem(
+    id="ucb1-from-hoeffding",
+    title="UCT's exploration bonus is Hoeffding's radius at confidence N(s)^-4",
+    statement=r"""
+For returns in $[0, 1]$, Hoeffding's inequality bounds the chance that the mean of
+$n = N(s, a)$ of them exceeds its expectation by $\varepsilon$ by $e^{-2 n \varepsilon^2}$.
+Setting this to $t^{-4}$ with $t = N(s)$ and solving (in sympy) gives
+$\varepsilon = \sqrt{2 \ln t / n}$, so $Q(s, a) + \sqrt{2 \ln N(s) / N(s, a)}$, the
+`ucb1_score` with $c = \sqrt 2$, is an upper confidence bound that fails with probability
+at most $N(s)^{-4}$; an untried move scores $+\infty$.
+""",
+    source="Auer, Cesa-Bianchi and Fischer (2002), Figure 1 and the proof of Theorem 1; "
+    f"Hoeffding (1963), Theorem 2; {KOCSIS}; {NOTES}",
+    uses=("ucb1_score", "hoeffding_bound"),
+    strategy=_ucb1_examples(),
+    chapter="mcts",
+)
+def check_ucb1_from_hoeffding(ex: dict[str, Any], impl: Any) -> None:
+    derived, closed = sb.ucb_radius()
+    if sympy.simplify(derived - closed) != 0:
+        raise TheoremViolation(f"sympy derived the radius {derived}, not {closed}")
+    q, t, n = ex["q"], ex["t"], ex["n"]
+    radius = float(derived.subs({sb.n: n, sb.t: t}))
+    score = float(call(impl, "ucb1_score", q, t, n, math.sqrt(2.0)))
+    if not math.isclose(score - q, radius, rel_tol=1e-9, abs_tol=1e-12):
+        raise TheoremViolation(
+            f"ucb1_score({q!r}, N(s) = {t}, N(s, a) = {n}) - Q = {score - q!r}, the radius "
+            f"sqrt(2 ln N(s) / N(s, a)) = {radius!r}"
+        )
+    untried = call(impl, "ucb1_score", q, t, 0, math.sqrt(2.0))
+    if not untried == math.inf:
+        raise TheoremViolation(f"an untried move (N(s, a) = 0) scores {untried!r}, not +inf")
+    conf = float(np.asarray(call(impl, "hoeffding_bound", float(n), radius)))
+    if not math.isclose(conf, float(t) ** -4, rel_tol=1e-7, abs_tol=0):
+        raise TheoremViolation(f"hoeffding_bound(n, radius) = {conf!r}, expected N(s)^-4 = {float(t) ** -4!r}")
+
+
+# ---------------------------------------------------------------------------- exact search
+@theorem(
+    id="negamax-is-exact",
+    title="Alpha-beta negamax with a transposition table computes the minimax value",
+    statement=r"""
+Negamax, $v(s) = \max_a \sigma\, v(s_a)$ ($\sigma = -1$ when the player to move changes),
+with alpha-beta pruning and a transposition table returns the minimax value of plain
+minimax, and `optimal_actions` the set of moves that attain it, at every position of random
+game trees (depth $\le 4$, branching $\le 3$, one or two players) and at random tic-tac-toe
+positions; tic-tac-toe's value from the empty board is $0$, a draw.
+""",
+    source="Knuth and Moore (1975), An analysis of alpha-beta pruning; Russell & Norvig (2020), "
+    f"sections 5.2-5.3 (tic-tac-toe is a draw); {NOTES}",
+    uses=("negamax", "optimal_actions", "TicTacToe"),
+    strategy=_negamax_examples(),
+    chapter="mcts",
+)
+def check_negamax(ex: dict[str, Any], impl: Any) -> None:
+    tree, n_players = ex["tree"], ex["n_players"]
+    game = ref.TreeGame(tree, n_players)
+    table: dict[Any, Any] = {}  # one transposition table for negamax, one for optimal_actions
+    table_moves: dict[Any, Any] = {}
+    for path, sub in _nodes(tree):
+        v = minimax(sub, n_players, len(path))
+        mover = game.to_play(path)
+        want = v if mover == 0 else -v
+        got = float(call(impl, "negamax", game, path, table=table))
+        if abs(got - want) > 1e-12:
+            raise TheoremViolation(f"negamax at {path} of tree {tree!r} = {got!r}; minimax gives {want!r}")
+        if isinstance(sub, list):
+            values = [minimax(s, n_players, len(path) + 1) for s in sub]
+            values = values if mover == 0 else [-x for x in values]
+            best = {a for a, x in enumerate(values) if x == max(values)}
+            got_set = set(call(impl, "optimal_actions", game, path, table=table_moves))
+            if got_set != best:
+                raise TheoremViolation(
+                    f"optimal_actions at {path} = {sorted(got_set)}; the moves' values {values} "
+                    f"make {sorted(best)} optimal"
+                )
+    rules, game_ttt = ref.TicTacToe(), call(impl, "TicTacToe")
+    state = rules.initial_state()
+    for i in ex["tictactoe_moves"]:
+        if rules.is_terminal(state):
+            break
+        legal = rules.legal_actions(state)
+        state = rules.next_state(state, legal[i % len(legal)])
+    got = float(call(impl, "negamax", game_ttt, state))
+    want = _ttt_minimax(state)
+    if abs(got - want) > 1e-12:
+        raise TheoremViolation(
+            f"negamax on tic-tac-toe\n{rules.render(state)}\n= {got!r} for the player to move; minimax: {want!r}"
+        )
+    if state == rules.initial_state() and got != 0:
+        raise TheoremViolation(f"tic-tac-toe from the empty board has value {got!r}, not 0 (a draw)")
