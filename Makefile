@@ -36,6 +36,7 @@ test: $(STAMP) $(MATHJAX)
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[bench]"
 	$(BIN)/python tests/bench_planning.py
+	$(BIN)/python tests/bench_mcts.py
 
 check: $(STAMP)
 	$(BIN)/rlref check

@@ -15,6 +15,7 @@ et al. 2016). Importing this module needs the ``deep`` extra.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -32,18 +33,24 @@ __all__ = ["DQNConfig", "TrainResult", "train_dqn", "greedy_returns_gymnasium"]
 
 @dataclass(frozen=True)
 class DQNConfig:
+    """Hyperparameters; the defaults are rl-baselines3-zoo's tuned DQN for CartPole-v1
+    (``hyperparams/dqn.yml``: lr 2.3e-3, batch 64, buffer 100k, learning starts 1000, target
+    update every 10 steps, train_freq 256 with 128 gradient steps, i.e. one update per 2
+    steps, which here is ``train_every=2``; exploration over 16% of the run down to 0.04;
+    two hidden layers of 256), with the buffer cut to the run's length."""
+
     total_steps: int = 50_000
-    buffer_size: int = 10_000
-    batch_size: int = 128
+    buffer_size: int = 50_000
+    batch_size: int = 64
     gamma: float = 0.99
-    learning_rate: float = 1e-3
+    learning_rate: float = 2.3e-3
     learning_starts: int = 1_000
-    train_every: int = 1
-    target_every: int = 500  # C: hard copy of the online parameters every C steps
+    train_every: int = 2
+    target_every: int = 10  # C: hard copy of the online parameters every C steps
     epsilon_start: float = 1.0
-    epsilon_end: float = 0.05
-    epsilon_fraction: float = 0.2  # fraction of total_steps over which epsilon decays linearly
-    hidden: tuple[int, ...] = (64, 64)
+    epsilon_end: float = 0.04
+    epsilon_fraction: float = 0.16  # fraction of total_steps over which epsilon decays linearly
+    hidden: tuple[int, ...] = (256, 256)
     double: bool = False
     huber: bool = False
 
@@ -84,17 +91,20 @@ def _loss(params: Params, target: Params, batch: tuple[jax.Array, ...], cfg: DQN
 
 def train_dqn(cfg: DQNConfig, seed: int) -> TrainResult:
     """Train DQN for ``cfg.total_steps`` environment steps; returns the online parameters and
-    the learning curve (returns of the finished training episodes, epsilon-greedy)."""
-    key = jax.random.key(seed)
-    k_net, k_env, key = jax.random.split(key, 3)
-    params = init_mlp(k_net, [4, *cfg.hidden, 2])
+    the learning curve (returns of the finished training episodes, epsilon-greedy). The run
+    is compiled once per config (:func:`_compiled_run`), so further seeds cost no compilation."""
+    params, done, ret = _compiled_run(cfg)(jax.random.key(seed))
+    done, ret = np.asarray(done), np.asarray(ret)
+    ends = np.flatnonzero(done)
+    return TrainResult(params, ret[ends], ends + 1)
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled_run(cfg: DQNConfig) -> Any:
+    """The whole run as one jitted function of the key: initialization, then a ``lax.scan`` of
+    ``cfg.total_steps`` steps, each one act / store / learn / update target."""
     optimizer = optax.adam(cfg.learning_rate)
-    env, obs = cartpole_reset(k_env)
     N = cfg.buffer_size
-    carry = _Carry(
-        params, params, optimizer.init(params), env, obs, jnp.zeros(()),
-        jnp.zeros((N, 4)), jnp.zeros(N, jnp.int32), jnp.zeros(N), jnp.zeros((N, 4)), jnp.zeros(N), key,
-    )  # fmt: skip
     decay_steps = max(1.0, cfg.epsilon_fraction * cfg.total_steps)
 
     def step(c: _Carry, t: jax.Array) -> tuple[_Carry, tuple[jax.Array, jax.Array]]:
@@ -129,11 +139,19 @@ def train_dqn(cfg: DQNConfig, seed: int) -> TrainResult:
         new = _Carry(params, target, opt_state, env, obs, jnp.where(done, 0.0, ret), *buf, key)
         return new, (done, ret)
 
-    run = jax.jit(lambda c: jax.lax.scan(step, c, jnp.arange(cfg.total_steps)))
-    carry, (done, ret) = run(carry)
-    done, ret = np.asarray(done), np.asarray(ret)
-    ends = np.flatnonzero(done)
-    return TrainResult(carry.params, ret[ends], ends + 1)
+    @jax.jit
+    def run(key: jax.Array) -> tuple[Params, jax.Array, jax.Array]:
+        k_net, k_env, key = jax.random.split(key, 3)
+        params = init_mlp(k_net, [4, *cfg.hidden, 2])
+        env, obs = cartpole_reset(k_env)
+        carry = _Carry(
+            params, params, optimizer.init(params), env, obs, jnp.zeros(()),
+            jnp.zeros((N, 4)), jnp.zeros(N, jnp.int32), jnp.zeros(N), jnp.zeros((N, 4)), jnp.zeros(N), key,
+        )  # fmt: skip
+        carry, (done, ret) = jax.lax.scan(step, carry, jnp.arange(cfg.total_steps))
+        return carry.params, done, ret
+
+    return run
 
 
 def greedy_returns_gymnasium(params: Params, episodes: int = 100, seed: int = 0) -> np.ndarray:

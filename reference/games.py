@@ -68,7 +68,9 @@ def _check_action(game: Any, state: State, action: Any) -> int:
     if isinstance(action, bool) or not isinstance(action, (int, np.integer)):
         raise ValueError(f"an action is an int, got {action!r}")
     if int(action) not in game.legal_actions(state):
-        raise ValueError(f"action {action!r} is not legal in state {state!r}: legal {game.legal_actions(state)}")
+        raise ValueError(
+            f"action {action!r} is not legal in state {state!r}: legal {game.legal_actions(state)}"
+        )
     return int(action)
 
 
@@ -114,7 +116,9 @@ class _Board:
 
     def _validate(self, state: Any) -> tuple[int, ...]:
         if type(state) is not tuple or len(state) != self.rows * self.cols:
-            raise ValueError(f"a state is a tuple of {self.rows * self.cols} cells in {{0, 1, 2}}, got {state!r}")
+            raise ValueError(
+                f"a state is a tuple of {self.rows * self.cols} cells in {{0, 1, 2}}, got {state!r}"
+            )
         return state
 
     def to_play(self, state: State) -> int:
@@ -153,7 +157,9 @@ class _Board:
 
     def render(self, state: State) -> str:
         s = self._validate(state)
-        return "\n".join("".join(".XO"[s[r * self.cols + c]] for c in range(self.cols)) for r in range(self.rows))
+        return "\n".join(
+            "".join(".XO"[s[r * self.cols + c]] for c in range(self.cols)) for r in range(self.rows)
+        )
 
 
 @dataclass(frozen=True)
@@ -223,7 +229,11 @@ class Nim:
 
     def __post_init__(self) -> None:
         h = self.heaps
-        if not isinstance(h, tuple) or not h or any(isinstance(x, bool) or not isinstance(x, int) or x < 0 for x in h):
+        if (
+            not isinstance(h, tuple)
+            or not h
+            or any(isinstance(x, bool) or not isinstance(x, int) or x < 0 for x in h)
+        ):
             raise ValueError(f"heaps must be a nonempty tuple of nonnegative ints, got {h!r}")
 
     @property

@@ -80,7 +80,18 @@ class Node:
     ``children``: action -> Node; ``untried``: legal actions not yet expanded (UCT).
     """
 
-    __slots__ = ("state", "to_play", "mover", "terminal", "N", "Q", "prior", "children", "untried", "expanded")
+    __slots__ = (
+        "state",
+        "to_play",
+        "mover",
+        "terminal",
+        "N",
+        "Q",
+        "prior",
+        "children",
+        "untried",
+        "expanded",
+    )
 
     def __init__(self, game: Any, state: Any, mover: int | None = None, prior: float = 1.0) -> None:
         self.state = state
@@ -127,7 +138,9 @@ def puct_score(q: float, prior: float, n_parent: int, n_child: int, c: float = 1
     return q + c * prior * math.sqrt(n_parent) / (1 + n_child)
 
 
-def mcts_backup(q: Sequence[float], n: Sequence[int], movers: Sequence[int], g: float) -> tuple[list[float], list[int]]:
+def mcts_backup(
+    q: Sequence[float], n: Sequence[int], movers: Sequence[int], g: float
+) -> tuple[list[float], list[int]]:
     """Back one return up a path: for each edge i, N_i <- N_i + 1, Q_i <- Q_i + (G_i - Q_i) / N_i.
 
     ``q``, ``n``: the edges' values and counts from the root down; ``movers``: the player
@@ -175,14 +188,19 @@ def _argmax_random(scores: Sequence[float], rng: np.random.Generator) -> int:
 
 def _backup(path: list[Node], g: float) -> None:
     path[0].N += 1
-    edges = path[1:]
-    q, n = mcts_backup([e.Q for e in edges], [e.N for e in edges], [e.mover for e in edges], g)
+    edges = path[1:]  # every node below the root has a mover
+    movers = [e.mover if e.mover is not None else 0 for e in edges]
+    q, n = mcts_backup([e.Q for e in edges], [e.N for e in edges], movers, g)
     for e, qi, ni in zip(edges, q, n, strict=True):
         e.Q, e.N = qi, ni
 
 
 def _root(game: Any, state: Any, root: Node | None, n_simulations: int) -> Node:
-    if isinstance(n_simulations, bool) or not isinstance(n_simulations, (int, np.integer)) or n_simulations < 0:
+    if (
+        isinstance(n_simulations, bool)
+        or not isinstance(n_simulations, (int, np.integer))
+        or n_simulations < 0
+    ):
         raise ValueError(f"n_simulations must be a nonnegative int, got {n_simulations!r}")
     if root is None:
         return Node(game, state)
@@ -287,7 +305,9 @@ def puct_search(
         node, path = root, [root]
         while node.expanded and not node.terminal:
             if node is root and dirichlet_alpha is not None and root_prior is None:
-                noisy = dirichlet_noise([k.prior for k in root.children.values()], dirichlet_alpha, noise_fraction, rng)
+                noisy = dirichlet_noise(
+                    [k.prior for k in root.children.values()], dirichlet_alpha, noise_fraction, rng
+                )
                 root_prior = dict(zip(root.children, noisy.tolist(), strict=True))
             kids = list(node.children.items())
             priors = [root_prior[a] if node is root and root_prior else k.prior for a, k in kids]
@@ -348,7 +368,9 @@ def visit_policy(counts: Any, temperature: float) -> np.ndarray:
     """
     n = np.asarray(counts, dtype=float)
     if n.ndim != 1 or n.size == 0 or np.any(n < 0) or not np.all(np.isfinite(n)) or n.max() <= 0:
-        raise ValueError(f"counts must be a nonempty 1-d array of nonnegative counts, not all 0; got {counts!r}")
+        raise ValueError(
+            f"counts must be a nonempty 1-d array of nonnegative counts, not all 0; got {counts!r}"
+        )
     if not temperature >= 0:
         raise ValueError(f"the temperature must be nonnegative, got {temperature!r}")
     if temperature == 0:

@@ -150,6 +150,10 @@ class SumTree:
     ``per-sampling-distribution``.
     """
 
+    capacity: int
+    first_leaf: int
+    nodes: np.ndarray
+
     def __init__(self, capacity: int) -> None:
         if isinstance(capacity, bool) or not isinstance(capacity, numbers.Integral) or capacity < 1:
             raise ValueError(f"capacity must be a positive integer, got {capacity!r}")
@@ -168,10 +172,16 @@ class SumTree:
 
     def update(self, index: int, priority: float) -> None:
         """Set p_index = priority and recompute the sums on the path to the root (log2 L nodes)."""
-        if isinstance(index, bool) or not isinstance(index, numbers.Integral) or not 0 <= index < self.capacity:
+        if (
+            isinstance(index, bool)
+            or not isinstance(index, numbers.Integral)
+            or not 0 <= index < self.capacity
+        ):
             raise ValueError(f"index must be an integer in 0..{self.capacity - 1}, got {index!r}")
-        if isinstance(priority, bool) or not isinstance(priority, numbers.Real) or not (
-            np.isfinite(priority) and priority >= 0
+        if (
+            isinstance(priority, bool)
+            or not isinstance(priority, numbers.Real)
+            or not (np.isfinite(priority) and priority >= 0)
         ):
             raise ValueError(f"priority must be a finite number >= 0, got {priority!r}")
         k = self.first_leaf + int(index)

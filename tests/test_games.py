@@ -174,4 +174,6 @@ def test_mdp_game_approaches_the_optimal_value() -> None:
     V = ref.value_iteration(mdp, tol=1e-12).V
     g = MDPGame(mdp, 0, H)
     # |V_H - V*| <= gamma^H max|R| / (1 - gamma)
-    assert abs(ref.negamax(g, g.initial_state()) - V[0]) <= gamma**H * np.abs(mdp.R).max() / (1 - gamma) + 1e-9
+    assert (
+        abs(ref.negamax(g, g.initial_state()) - V[0]) <= gamma**H * np.abs(mdp.R).max() / (1 - gamma) + 1e-9
+    )

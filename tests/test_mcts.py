@@ -27,7 +27,9 @@ FAST = settings(max_examples=40, deadline=None, database=None)
 @given(st.floats(-1, 1), st.integers(1, 10**6), st.data())
 def test_ucb1_score_is_the_notes_formula(q: float, n_parent: int, data: st.DataObject) -> None:
     n = data.draw(st.integers(1, n_parent))
-    assert ref.ucb1_score(q, n_parent, n) == pytest.approx(q + math.sqrt(2 * math.log(n_parent) / n), abs=1e-12)
+    assert ref.ucb1_score(q, n_parent, n) == pytest.approx(
+        q + math.sqrt(2 * math.log(n_parent) / n), abs=1e-12
+    )
     assert ref.ucb1_score(q, n_parent, 0) == math.inf
     if n < n_parent:  # the bonus shrinks with the child's visits
         assert ref.ucb1_score(q, n_parent, n + 1) < ref.ucb1_score(q, n_parent, n)
@@ -76,7 +78,9 @@ class BackupMachine(RuleBasedStateMachine):
     def backup(self, path: tuple[int, ...], g: float) -> None:
         edges = [path[: i + 1] for i in range(len(path))]
         movers = [i % 2 for i in range(len(path))]
-        q, n = ref.mcts_backup([self.Q.get(e, 0.0) for e in edges], [self.N.get(e, 0) for e in edges], movers, g)
+        q, n = ref.mcts_backup(
+            [self.Q.get(e, 0.0) for e in edges], [self.N.get(e, 0) for e in edges], movers, g
+        )
         for e, m, qe, ne in zip(edges, movers, q, n, strict=True):
             self.Q[e], self.N[e] = qe, ne
             self.returns.setdefault(e, []).append(g if m == 0 else -g)
@@ -88,7 +92,9 @@ class BackupMachine(RuleBasedStateMachine):
             assert self.Q[e] == pytest.approx(float(np.mean(rs)), abs=1e-9)
 
 
-BackupMachine.TestCase.settings = settings(max_examples=15, stateful_step_count=10, deadline=None, database=None)
+BackupMachine.TestCase.settings = settings(
+    max_examples=15, stateful_step_count=10, deadline=None, database=None
+)
 TestBackupMachine = BackupMachine.TestCase
 
 
@@ -203,7 +209,7 @@ def test_puct_uses_the_prior_and_root_noise_changes_only_this_search() -> None:
 
 
 def test_exact_puct_and_uct_solve_a_tictactoe_tactic() -> None:
-    # X: 0, 1; O: 4, 3 and O to move... X to move with a win at 2 and O threatening 5.
+    # X on 0 and 1, O on 3 and 4, X to move: X wins at 2 (and must, O threatens 5).
     g = TicTacToe()
     s = (1, 1, 0, 2, 2, 0, 0, 0, 0)
     assert ref.optimal_actions(g, s) == (2,)
@@ -237,8 +243,9 @@ def test_uct_draws_against_perfect_play() -> None:
 
 
 def test_uct_never_loses_to_a_random_player() -> None:
-    # 6 games, 3 from each side, seed fixed, budget 500. Measured: at 50 simulations UCT
-    # loses 14 of 400 games to a random player, at 200 it loses 3 of 400 (see the chapter).
+    # 6 games, 3 from each side, seed fixed, budget 500. Measured: UCT loses 14 of 400 games
+    # to a random player at 50 simulations, 3 of 400 at 200 and 2 of 1000 at 500 (the
+    # chapter quotes these), so this is a fixed-seed regression test, not a bound.
     rng = np.random.default_rng(12)
     results = [play(i % 2, 500, "random", rng) for i in range(6)]
     assert min(results) >= 0.0, results

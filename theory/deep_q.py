@@ -526,7 +526,9 @@ def check_sum_tree_invariant(ex: dict[str, Any], impl: Any) -> None:
             )
         # the root against the exact sum: log2 L roundings of relative size 1e-16 each
         if abs(tree.total - math.fsum(latest)) > 1e-14 * (1 + math.fsum(latest)):
-            raise TheoremViolation(f"after operation {step} the root is {tree.total!r}, the total {math.fsum(latest)!r}")
+            raise TheoremViolation(
+                f"after operation {step} the root is {tree.total!r}, the total {math.fsum(latest)!r}"
+            )
 
 
 @st.composite
@@ -535,7 +537,9 @@ def _integer_priorities(draw: Any) -> dict[str, Any]:
     p = draw(st.lists(st.integers(0, 5), min_size=capacity, max_size=capacity))
     p[draw(st.integers(0, capacity - 1))] += 1  # a positive total
     # the priorities first inserted, then overwritten by p (as after a learning step)
-    first = draw(st.lists(st.one_of(st.just(0.0), st.floats(0.0, 10.0)), min_size=capacity, max_size=capacity))
+    first = draw(
+        st.lists(st.one_of(st.just(0.0), st.floats(0.0, 10.0)), min_size=capacity, max_size=capacity)
+    )
     return {"first": first, "priorities": p, "per_unit": draw(st.integers(1, 4))}
 
 
@@ -543,10 +547,11 @@ def _integer_priorities(draw: Any) -> dict[str, Any]:
     id="per-sampling-distribution",
     title="Stratified inverse-CDF sampling from the sum tree",
     statement=r"""
-After any priorities are overwritten by $p_i$, walking the sum tree from the root with the masses $u_k = (k + \tfrac12)\,\sum_i p_i / M$,
-$k = 0, \dots, M-1$, lands on leaf $i$ exactly $M P(i)$ times, $P(i) = p_i / \sum_k p_k$, whenever
-these are integers: the tree samples the prioritized distribution, never a leaf of priority 0, and
-equal priorities ($\alpha = 0$) give uniform sampling.
+After any priorities are overwritten by $p_i$, walking the sum tree from the root with the
+masses $u_k = (k + \tfrac12)\,\sum_i p_i / M$, $k = 0, \dots, M-1$, lands on leaf $i$ exactly
+$M P(i)$ times, $P(i) = p_i / \sum_k p_k$, whenever these are integers: the tree samples the
+prioritized distribution, never a leaf of priority 0, and equal priorities ($\alpha = 0$) give
+uniform sampling.
 """,
     source=f"{NOTES}; {SCHAUL}, section 3.3 and appendix B.2.1",
     uses=("SumTree",),
@@ -567,8 +572,14 @@ def check_per_sampling_distribution(ex: dict[str, Any], impl: Any) -> None:
     # integer prefix sum, so no rounding can move one across a leaf's boundary
     u = (np.arange(M) + 0.5) * (total / M)
     leaves = np.asarray(tree.find(u))
-    if leaves.shape != (M,) or not np.issubdtype(leaves.dtype, np.integer) or np.any((leaves < 0) | (leaves >= capacity)):
-        raise TheoremViolation(f"SumTree.find returned {fmt(leaves)}, not {M} leaf indices in 0..{capacity - 1}")
+    if (
+        leaves.shape != (M,)
+        or not np.issubdtype(leaves.dtype, np.integer)
+        or np.any((leaves < 0) | (leaves >= capacity))
+    ):
+        raise TheoremViolation(
+            f"SumTree.find returned {fmt(leaves)}, not {M} leaf indices in 0..{capacity - 1}"
+        )
     counts = np.bincount(leaves, minlength=capacity)
     if not np.array_equal(counts, per_unit * p.astype(np.int64)):
         raise TheoremViolation(
@@ -578,6 +589,8 @@ def check_per_sampling_distribution(ex: dict[str, Any], impl: Any) -> None:
     uniform = _tree(impl, capacity)
     for i in range(capacity):
         uniform.update(i, 1.0)
-    counts = np.bincount(np.asarray(uniform.find((np.arange(capacity) + 0.5))), minlength=capacity)
+    counts = np.bincount(np.asarray(uniform.find(np.arange(capacity) + 0.5)), minlength=capacity)
     if not np.array_equal(counts, np.ones(capacity, dtype=np.int64)):
-        raise TheoremViolation(f"equal priorities: the leaves were found {fmt(counts)} times, expected once each")
+        raise TheoremViolation(
+            f"equal priorities: the leaves were found {fmt(counts)} times, expected once each"
+        )

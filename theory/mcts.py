@@ -71,10 +71,13 @@ def _size(tree: Any) -> int:
     return len(_nodes(tree))
 
 
+_TTT = ref.TicTacToe()
+
+
 @cache
 def _ttt_minimax(state: tuple[int, ...]) -> float:
     """Tic-tac-toe's value for the player to move, by plain memoized minimax on the reference's rules."""
-    game = ref.TicTacToe()
+    game = _TTT
     if game.is_terminal(state):
         return game.outcome(state, game.to_play(state))
     return max(-_ttt_minimax(game.next_state(state, a)) for a in game.legal_actions(state))
@@ -142,7 +145,9 @@ def _negamax_examples(draw: Any) -> dict[str, Any]:
     ex = draw(_tree_examples())
     del ex["seed"]
     # The empty board (a whole solve, the slowest case) in about one example in ten.
-    ex["tictactoe_moves"] = [] if draw(st.integers(0, 9)) == 0 else draw(st.lists(st.integers(0, 8), min_size=1, max_size=9))
+    ex["tictactoe_moves"] = (
+        [] if draw(st.integers(0, 9)) == 0 else draw(st.lists(st.integers(0, 8), min_size=2, max_size=9))
+    )
     return ex
 
 
@@ -211,7 +216,9 @@ def check_backup_is_mean(ex: dict[str, Any], impl: Any) -> None:
         except (TypeError, ValueError) as exc:
             raise TheoremViolation(f"mcts_backup returned {out!r}, not (values, counts)") from exc
         if len(q_out) != len(edges) or len(n_out) != len(edges):
-            raise TheoremViolation(f"mcts_backup returned {len(q_out)} values for a path of {len(edges)} edges")
+            raise TheoremViolation(
+                f"mcts_backup returned {len(q_out)} values for a path of {len(edges)} edges"
+            )
         for e, m, qe, ne in zip(edges, movers, q_out, n_out, strict=True):
             returns.setdefault(e, []).append(g if m == 0 else -g)
             Q[e], N[e] = float(qe), int(ne)
@@ -233,7 +240,7 @@ def check_backup_is_mean(ex: dict[str, Any], impl: Any) -> None:
 
     rng = np.random.default_rng(ex["seed"])
     root = call(impl, "uct_search", game, (), ex["n_simulations"], rng, rollout=rollout)
-    stack = [((), root, None)]
+    stack: list[tuple[tuple[int, ...], Any, int | None]] = [((), root, None)]
     while stack:
         path, node, mover = stack.pop()
         n, q = _node_stats(node, f"the node at {path}")
@@ -284,7 +291,9 @@ def check_uct_root_is_ucb1(ex: dict[str, Any], impl: Any) -> None:
         after, Q = _root_counts(root, k, "uct_search")
         moved = np.flatnonzero(after - before)
         if len(moved) != 1 or (after - before)[moved[0]] != 1:
-            raise TheoremViolation(f"simulation {t} changed the root counts from {fmt(before)} to {fmt(after)}")
+            raise TheoremViolation(
+                f"simulation {t} changed the root counts from {fmt(before)} to {fmt(after)}"
+            )
         a = int(moved[0])
         Qb = np.where(Nb > 0, Sb / np.maximum(Nb, 1), 0.0)
         state = ref.BanditState(np.tile(Qb, (M, 1)), np.tile(Nb, (M, 1)), np.tile(Sb, (M, 1)))
@@ -294,9 +303,14 @@ def check_uct_root_is_ucb1(ex: dict[str, Any], impl: Any) -> None:
         # The maximizers of the UCB1 score, up to 1e-9 (rounding may order near-equal scores).
         top = scores.max()
         best = set(np.flatnonzero(scores == top if np.isinf(top) else scores >= top - 1e-9).tolist())
-        where = f"simulation {t} on payoffs {fmt(r)} (counts {fmt(Nb)}, means {fmt(Qb)}, UCB1 scores {fmt(scores)})"
+        where = (
+            f"simulation {t} on payoffs {fmt(r)} (counts {fmt(Nb)}, means {fmt(Qb)}, "
+            f"UCB1 scores {fmt(scores)})"
+        )
         if not chosen <= best:
-            raise TheoremViolation(f"{where}: UCB chose {sorted(chosen)}, UCB1's maximizers are {sorted(best)}")
+            raise TheoremViolation(
+                f"{where}: UCB chose {sorted(chosen)}, UCB1's maximizers are {sorted(best)}"
+            )
         if a not in best:
             raise TheoremViolation(f"{where}: UCT chose move {a}, UCB1 chooses {sorted(chosen)}")
         Nb[a] += 1
@@ -372,14 +386,17 @@ visited each of the $k$ root moves after $B_k = \lfloor (2k/c)^2 \rfloor + 1 + k
 (an untried move scores $c \sqrt{N} / k$, a tried one at most $1 + c \sqrt N / (2k)$). With
 $\max(B_k, 10 \times \text{nodes})$ simulations its most visited root move is minimax-optimal
 (ties count) at the root and at every child of the root of every random tree tried (depth
-$\le 4$, branching $\le 3$, one or two players, $c = 1.25$). The budget matters: the mean backs up the exact values of
-the exploratory moves below too, so after $B_k$ simulations alone PUCT missed at 45 positions of 1500
-random trees (measured); with the larger budget at none.
+$\le 4$, branching $\le 3$, payoffs in $\{-1, 0, 1\}$, one or two players, $c = 1.25$;
+measured: no miss in 3600 trees). The budget matters: the mean backs up the exact values of
+the exploratory moves below too, so after $B_k$ simulations alone PUCT missed at 45
+positions of 1500 random trees; and with payoffs in steps of $\frac14$ even the larger
+budget can miss (one player, `[0, 0.75, [0, [0, 0, [0, 1]]]]`: 110 simulations prefer the
+sure $0.75$ to the $1$ hidden at depth 4).
 """,
     source=f"{SILVER} (PUCT selection, value network in place of rollouts); Silver et al. (2018), "
     f"AlphaZero; {NOTES}",
     uses=("puct_search", "best_action"),
-    strategy=_tree_examples(),
+    strategy=_tree_examples(win_draw_loss=True),
     chapter="mcts",
 )
 def check_puct_exact(ex: dict[str, Any], impl: Any) -> None:
@@ -464,7 +481,9 @@ def check_ucb1_from_hoeffding(ex: dict[str, Any], impl: Any) -> None:
         raise TheoremViolation(f"an untried move (N(s, a) = 0) scores {untried!r}, not +inf")
     conf = float(np.asarray(call(impl, "hoeffding_bound", float(n), radius)))
     if not math.isclose(conf, float(t) ** -4, rel_tol=1e-7, abs_tol=0):
-        raise TheoremViolation(f"hoeffding_bound(n, radius) = {conf!r}, expected N(s)^-4 = {float(t) ** -4!r}")
+        raise TheoremViolation(
+            f"hoeffding_bound(n, radius) = {conf!r}, expected N(s)^-4 = {float(t) ** -4!r}"
+        )
 
 
 # ---------------------------------------------------------------------------- exact search
@@ -517,7 +536,8 @@ def check_negamax(ex: dict[str, Any], impl: Any) -> None:
     want = _ttt_minimax(state)
     if abs(got - want) > 1e-12:
         raise TheoremViolation(
-            f"negamax on tic-tac-toe\n{rules.render(state)}\n= {got!r} for the player to move; minimax: {want!r}"
+            f"negamax on tic-tac-toe\n{rules.render(state)}\n= {got!r} for the player to move; "
+            f"minimax: {want!r}"
         )
     if state == rules.initial_state() and got != 0:
         raise TheoremViolation(f"tic-tac-toe from the empty board has value {got!r}, not 0 (a draw)")

@@ -1,0 +1,43 @@
+"""Benchmark: simulations per second of the reference UCT on tic-tac-toe from the empty board.
+
+Not collected by pytest (the suite collects test_*.py); run it as
+
+    .venv/bin/python tests/bench_mcts.py
+
+It prints the best of three runs of 20000 simulations (UCB1 selection, one expansion,
+a uniformly random rollout and the backup, in one tree), for UCT with random rollouts and
+for PUCT with the exact negamax evaluator (its transposition table warm after the first run).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import reference as ref
+
+SIMULATIONS = 20000
+
+
+def best_rate(run: object, repeat: int = 3) -> float:
+    rates = []
+    for seed in range(repeat):
+        start = time.perf_counter()
+        run(np.random.default_rng(seed))  # type: ignore[operator]
+        rates.append(SIMULATIONS / (time.perf_counter() - start))
+    return max(rates)
+
+
+def main() -> None:
+    game = ref.TicTacToe()
+    s = game.initial_state()
+    evaluate = ref.exact_evaluator(game)
+    uct = best_rate(lambda rng: ref.uct_search(game, s, SIMULATIONS, rng))
+    puct = best_rate(lambda rng: ref.puct_search(game, s, SIMULATIONS, evaluate, rng))
+    print(f"UCT, random rollouts, tic-tac-toe from the empty board: {uct:,.0f} simulations/s")
+    print(f"PUCT, exact evaluator, tic-tac-toe from the empty board: {puct:,.0f} simulations/s")
+
+
+if __name__ == "__main__":
+    main()
