@@ -10,7 +10,7 @@ MATHJAX := book/_mathjax/tex-svg-full.js
 BOOK_HTML := book/_build/html/index.html
 PYTEST_ARGS ?=
 
-.PHONY: all book test bench check mutate lint clean distclean
+.PHONY: all book test browser bench check mutate lint clean distclean
 
 all: test
 
@@ -29,8 +29,23 @@ book: $(STAMP) $(MATHJAX)
 	$(BIN)/jupyter-book build book -W -n --keep-going
 	@echo "The book: $(abspath $(BOOK_HTML))"
 
-test: $(STAMP) $(MATHJAX)
-	$(BIN)/python -m pytest -n 2 $(PYTEST_ARGS)
+# Chromium for tests/test_browser.py, from Debian's packages (a browser that downloads its
+# own build does not run on these machines); RLREF_CHROMIUM may name another binary.
+browser:
+	@test -n "$$RLREF_CHROMIUM" || command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing Chromium for the browser tests (apt-get install chromium)"; \
+	    export DEBIAN_FRONTEND=noninteractive; \
+	    apt-get install -y -q chromium >/dev/null 2>&1 || \
+	      { apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null; }; \
+	  else \
+	    echo "make test: the browser tests need Chromium: run 'sudo apt-get install chromium'," \
+	      "or set RLREF_CHROMIUM to a Chromium binary" >&2; exit 1; \
+	  fi; }
+
+# The tests that read the built book share one build: --dist loadgroup sends them to one worker.
+test: $(STAMP) $(MATHJAX) browser
+	$(BIN)/python -m pytest -n 2 --dist loadgroup $(PYTEST_ARGS)
 
 # Planning-at-scale benchmark (several minutes; not part of `make test`).
 bench: $(STAMP)

@@ -39,8 +39,9 @@ sphinx:
     # MathJax 3 is served from the book itself (installed from npm by `make book`), so
     # pages typeset with no network. The folder is not `_static`: Jupyter Book 1 adds a
     # script tag for every .js file found there.
-    html_static_path: [_mathjax]
+    html_static_path: [_mathjax, _css]
     mathjax_path: tex-svg-full.js
+    html_css_files: [rlref.css]
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
     nb_merge_streams: true

@@ -25,4 +25,5 @@ parts:
       - file: grading
   - caption: Appendix
     chapters:
+      - file: theorems
       - file: performance

@@ -1,19 +1,14 @@
 """The book builds with no network and no cell error, and shows what it promises.
 
-The build runs ``jupyter-book build -W -n --keep-going`` (every warning is an error,
-including a cell that raises) into a temporary folder. As root, it runs inside a fresh
-network namespace (``unshare -n``) whose only interface is the loopback the Jupyter kernel
-talks over, so any download at build or execution time fails the test.
+The book is built once per test session by the ``built`` fixture of ``tests/conftest.py``
+(offline, every warning an error); ``tests/test_browser.py`` reads the same build in a real
+browser.
 """
 
 from __future__ import annotations
 
 import html
-import os
 import re
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -25,30 +20,14 @@ ROOT = Path(__file__).resolve().parents[1]
 BOOK = ROOT / "book"
 
 
-def _offline(cmd: list[str]) -> list[str]:
-    if os.geteuid() == 0 and shutil.which("unshare") and shutil.which("ip"):
-        return ["unshare", "-n", "sh", "-c", 'ip link set lo up && exec "$@"', "sh", *cmd]
-    return cmd
+#: Pages that are not chapters: no figure is expected of them.
+NO_FIGURES = {"intro", "notation", "theorems"}
 
 
 def _chapters() -> list[str]:
     toc = yaml.safe_load((BOOK / "_toc.yml").read_text())
     chapters = toc.get("chapters", []) + [c for part in toc.get("parts", []) for c in part["chapters"]]
     return [toc["root"], *[c["file"] for c in chapters]]
-
-
-@pytest.fixture(scope="module")
-def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    if not (BOOK / "_mathjax" / "tex-svg-full.js").is_file():
-        pytest.fail("MathJax is missing: run `make test` (it installs book/_mathjax from npm)")
-    out = tmp_path_factory.mktemp("book")
-    jb = str(Path(sys.executable).with_name("jupyter-book"))
-    cmd = _offline([jb, "build", str(BOOK), "--path-output", str(out), "-W", "-n", "--keep-going"])
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=1200, check=False)
-    log = done.stdout + done.stderr
-    assert done.returncode == 0, log[-6000:]
-    assert "build succeeded" in log or "Finished generating HTML" in log
-    return out / "_build" / "html"
 
 
 @pytest.mark.book
@@ -78,7 +57,7 @@ def test_every_theorem_is_boxed_and_checked_live(built: Path) -> None:
 
 @pytest.mark.book
 def test_chapters_have_figures_and_typeset_math(built: Path) -> None:
-    for chapter in _chapters()[2:]:  # every chapter after the introduction and the notation
+    for chapter in [c for c in _chapters() if c not in NO_FIGURES]:
         html = (built / f"{chapter}.html").read_text()
         assert re.search(r"<img[^>]+src=\"_images/", html), f"{chapter} has no figure"
         assert "\\(" in html or "\\[" in html or "math notranslate" in html

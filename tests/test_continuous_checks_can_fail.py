@@ -173,6 +173,19 @@ def td_update_wrong_sign(theta, phi_t, r_t, discount_t, phi_tp1, alpha, weights=
     )
 
 
+def td_update_summed_not_averaged(theta, phi_t, r_t, discount_t, phi_tp1, alpha, weights=None):
+    """BUG: the batch increments summed (weights 1) where the step size is for their mean."""
+    return ref.batch_td0_update(theta, phi_t, r_t, discount_t, phi_tp1, alpha, np.ones(np.shape(r_t)))
+
+
+def lstd_terminal_bootstraps(phi_t, r_t, discount_t, phi_tp1, weights=None):
+    """BUG: the successor's features taken as the state's own when they are zero (the terminal)."""
+    phi_tp1 = np.asarray(phi_tp1, dtype=float)
+    ended = ~phi_tp1.any(axis=1)
+    phi_tp1 = np.where(ended[:, None], phi_t, phi_tp1)
+    return ref.lstd(phi_t, r_t, discount_t, phi_tp1, weights)
+
+
 # ---------------------------------------------------------------- discounted LQR
 def lqr_gain_without_gamma(A, B, Q, R, gamma):
     """BUG: K = (R + gamma B^T P B)^-1 B^T P A, the factor gamma in front of the gain dropped."""
@@ -354,6 +367,15 @@ MUTANTS = [
     ("td0-converges-to-lstd", "residual gradient", {"batch_td0_update": td_update_gradient_through_target}),
     ("td0-converges-to-lstd", "wrong sign", {"batch_td0_update": td_update_wrong_sign}),
     ("td-fixed-point-error-bound", "gamma squared", {"lstd": lstd_undiscounted_bootstrap}),
+    ("batch-td0-is-certainty-equivalence", "transposed A", {"lstd": lstd_transposed}),
+    ("batch-td0-is-certainty-equivalence", "gamma squared", {"lstd": lstd_undiscounted_bootstrap}),
+    ("batch-td0-is-certainty-equivalence", "terminal bootstraps", {"lstd": lstd_terminal_bootstraps}),
+    ("batch-td0-is-certainty-equivalence", "wrong sign", {"batch_td0_update": td_update_wrong_sign}),
+    (
+        "batch-td0-is-certainty-equivalence",
+        "summed, not averaged",
+        {"batch_td0_update": td_update_summed_not_averaged},
+    ),
     ("td-fixed-point-error-bound", "transposed A", {"lstd": lstd_transposed}),
     ("discounted-lqr-riccati", "gain without gamma", {"discounted_lqr": lqr_gain_without_gamma}),
     ("discounted-lqr-riccati", "undiscounted Riccati", {"discounted_lqr": lqr_undiscounted_riccati}),

@@ -929,6 +929,142 @@ def check_td_bound(ex: dict[str, Any], impl: Any) -> None:
         )
 
 
+# ---------------------------------------------------------------------------- batch TD(0)
+@st.composite
+def _episode_batch(draw: Any) -> dict[str, Any]:
+    """Episodes of a random absorbing Markov reward process, as one batch of transitions.
+
+    States 0..S-1 are nonterminal; from each, the episode ends with probability at least
+    0.2 per step, so an episode is longer than 200 steps with probability below 0.8^200
+    (about 4e-20); such an episode is cut there, which changes nothing below (its
+    transitions are still transitions of the process).
+    """
+    rng = np.random.default_rng(draw(seeds))
+    S = draw(st.integers(1, 5))
+    end = rng.uniform(0.2, 0.9, size=S) if draw(st.booleans()) else np.full(S, 0.2)
+    W = rng.exponential(size=(S, S)) + 0.05
+    P = (1 - end)[:, None] * W / W.sum(axis=1, keepdims=True)  # the rest goes to the terminal
+    R = rng.uniform(-10, 10, size=(S, S + 1)) * 10.0 ** draw(st.integers(-3, 3))
+    s_t, s_tp1 = [], []
+    for _ in range(draw(st.integers(1, 8))):
+        s = int(rng.integers(S))
+        for _ in range(200):
+            nxt = int(rng.choice(S + 1, p=np.r_[P[s], end[s]]))  # S = the terminal
+            s_t.append(s)
+            s_tp1.append(nxt)
+            if nxt == S:
+                break
+            s = nxt
+    s_arr, s1_arr = np.array(s_t), np.array(s_tp1)
+    noise = rng.normal(size=s_arr.size) if draw(st.booleans()) else np.zeros(s_arr.size)
+    return {
+        "n_states": S,
+        "s_t": s_arr,
+        "r_t": R[s_arr, s1_arr] + noise,
+        "s_tp1": s1_arr,
+        "gamma": draw(st.sampled_from([0.0, 0.5, 0.9, 0.99, 1.0])),
+    }
+
+
+def certainty_equivalence(ex: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The maximum-likelihood model of a batch, and its values (the oracle of the check).
+
+    Over the states the batch starts a transition from: P_hat(s, s') = n(s, s') / n(s),
+    R_hat(s) the mean reward observed from s, and V_CE = (I - gamma P_hat)^{-1} R_hat, by a
+    dense solve. A successor never left in the batch is only the terminal here (every
+    episode runs to its end), whose value is 0. Returns (visited states, P_hat, V_CE).
+    """
+    S, s, s1, r, g = ex["n_states"], ex["s_t"], ex["s_tp1"], ex["r_t"], ex["gamma"]
+    visited = np.unique(s)
+    index = {int(v): i for i, v in enumerate(visited)}
+    n = np.zeros(len(visited))
+    counts = np.zeros((len(visited), len(visited)))
+    reward = np.zeros(len(visited))
+    for a, b, x in zip(s, s1, r, strict=True):
+        i = index[int(a)]
+        n[i] += 1
+        reward[i] += x
+        if int(b) != S:
+            counts[i, index[int(b)]] += 1
+    P_hat = counts / n[:, None]
+    V = np.linalg.solve(np.eye(len(visited)) - g * P_hat, reward / n)
+    return visited, P_hat, V
+
+
+def _one_hot_batch(ex: dict[str, Any], visited: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """phi(s) = the indicator of s among the visited states; phi(terminal) = 0."""
+    position = {int(v): i for i, v in enumerate(visited)}
+    X = np.zeros((ex["s_t"].size, visited.size))
+    X1 = np.zeros_like(X)
+    for t, (a, b) in enumerate(zip(ex["s_t"], ex["s_tp1"], strict=True)):
+        X[t, position[int(a)]] = 1.0
+        if int(b) != ex["n_states"]:
+            X1[t, position[int(b)]] = 1.0
+    return X, X1
+
+
+@theorem(
+    id="batch-td0-is-certainty-equivalence",
+    title="Batch TD(0) converges to the certainty-equivalence estimate",
+    statement=r"""
+Present a finite batch of episodes again and again, summing the TD(0) increments
+$\delta_t\, \phi(S_t)$ over the batch before each change of $V$ (batch updating), with
+tabular (one-hot) features and $\phi(	ext{terminal}) = 0$. Its fixed point, the LSTD
+solution of the batch, is the value function of the maximum-likelihood model of the batch,
+$V_{CE} = (I - \gamma \hat P)^{-1} \hat R$ with $\hat P(s, s') = n(s, s')/n(s)$ and
+$\hat R(s)$ the mean reward observed from $s$ (the certainty-equivalence estimate), and for
+$lpha = 1 / \max_s \hat d(s)$, $\hat d(s) = n(s)/n$, each batch step contracts toward it in
+the max norm:
+$\|V_{k+1} - V_{CE}\|_\infty \le (1 - lpha \min_s \hat d(s) (1 - \gamma))\, \|V_k - V_{CE}\|_\infty$.
+""",
+    source="Sutton & Barto (2018), section 6.3 (batch updating; Example 6.4, certainty-equivalence "
+    "estimate); Bradtke and Barto (1996), LSTD",
+    uses=("lstd", "batch_td0_update"),
+    strategy=_episode_batch(),
+    chapter="td-prediction",
+)
+def check_batch_td_certainty_equivalence(ex: dict[str, Any], impl: Any) -> None:
+    visited, P_hat, V_ce = certainty_equivalence(ex)
+    X, X1 = _one_hot_batch(ex, visited)
+    g, r = ex["gamma"], ex["r_t"]
+    k = visited.size
+    n = X.sum(axis=0)
+    d = n / n.sum()
+    scale = 1.0 + _sup(V_ce)
+    # (I - gamma P_hat) is invertible: every visited state reaches the terminal in P_hat, so
+    # its condition number bounds the error of two dense solves of the same system.
+    cond = float(np.linalg.cond(np.eye(k) - g * P_hat))
+    tol = 1e-9 * scale * cond
+    theta = vector(call(impl, "lstd", X, r, g, X1), k, "lstd(...)")
+    if _sup(theta - V_ce) > tol:
+        raise TheoremViolation(
+            f"lstd of the batch with one-hot features is {fmt(theta)}, but the certainty-equivalence "
+            f"values are {fmt(V_ce)} (states {visited.tolist()})"
+        )
+    # The batch step V + alpha sum_t w_t delta_t phi_t with uniform weights w_t = 1/n is
+    # V + alpha D_hat (R_hat + gamma P_hat V - V): at V_CE it moves nothing, and with
+    # alpha d(s) <= 1 the map is (I - alpha D_hat) + alpha D_hat gamma P_hat, a nonnegative
+    # matrix with row sums at most 1 - alpha d(s)(1 - gamma): the contraction of the statement.
+    alpha = 1.0 / float(d.max())
+    q = 1.0 - alpha * float(d.min()) * (1.0 - g)
+    rng = np.random.default_rng(k)
+    V = V_ce + rng.uniform(-1, 1, size=k) * scale
+    for step in range(10):
+        nxt = vector(call(impl, "batch_td0_update", V, X, r, g, X1, alpha), k, "batch_td0_update(...)")
+        before, after = _sup(V - V_ce), _sup(nxt - V_ce)
+        if after > q * before + tol:
+            raise TheoremViolation(
+                f"batch step {step} with alpha = {alpha:.6g}: ||V - V_CE|| went from {before:.6g} to "
+                f"{after:.6g}, more than {q:.6g} x {before:.6g} (V_CE = {fmt(V_ce)})"
+            )
+        V = nxt
+    fixed = vector(call(impl, "batch_td0_update", V_ce, X, r, g, X1, alpha), k, "batch_td0_update(...)")
+    if _sup(fixed - V_ce) > tol:
+        raise TheoremViolation(
+            f"batch TD(0) moves the certainty-equivalence values {fmt(V_ce)} to {fmt(fixed)}"
+        )
+
+
 # ---------------------------------------------------------------------------- stationary distribution
 @st.composite
 def _irreducible_chain(draw: Any) -> dict[str, Any]:

@@ -1,8 +1,15 @@
 """Sphinx glue between the book and the theorem registry.
 
-``{theorem-box} ID`` renders the registry's statement of theorem ID in a sphinx-proof
-theorem box, labelled ID, so the book never restates a theorem by hand: the text a reader
-sees is the text ``rlref check`` and the grader judge by.
+- ``{theorem-box} ID`` renders the registry's statement of theorem ID in a sphinx-proof
+  theorem box, labelled ID, so the book never restates a theorem by hand: the text a reader
+  sees is the text ``rlref check`` and the grader judge by. The functions it judges link to
+  their listings (on the same page if they are shown there, else where they are shown), and
+  the theorem, its title and its functions go into the general index.
+- ``literalinclude`` of a function of ``reference/`` (``:pyobject:``) gets an anchor,
+  ``listing-<name>``, and a line under the listing that links back to every theorem judging
+  that function.
+- ``{theorem-index}`` renders the table of every registered theorem: number and link, title,
+  chapter, the functions it judges and the command that checks it.
 """
 
 from __future__ import annotations
@@ -13,6 +20,8 @@ from typing import Any
 from docutils import nodes
 from docutils.statemachine import StringList
 from sphinx.application import Sphinx
+from sphinx.directives.code import LiteralInclude
+from sphinx.environment import BuildEnvironment
 from sphinx.util.docutils import SphinxDirective
 
 _MARKDOWN_SPECIALS = re.compile(r"([\\`*_\[\]|<>#{}$])")
@@ -20,6 +29,16 @@ _MARKDOWN_SPECIALS = re.compile(r"([\\`*_\[\]|<>#{}$])")
 
 def _escape(text: str) -> str:
     return _MARKDOWN_SPECIALS.sub(r"\\\1", text)
+
+
+class function_ref(nodes.literal):
+    """A function name in a theorem box; made a link to its listing once all pages are read."""
+
+
+def _parse(directive: SphinxDirective, text: str) -> list[nodes.Node]:
+    container = nodes.container()
+    directive.state.nested_parse(StringList(text.splitlines()), directive.content_offset, container)
+    return list(container.children)
 
 
 class TheoremBox(SphinxDirective):
@@ -30,24 +49,123 @@ class TheoremBox(SphinxDirective):
         import theory
 
         thm = theory.get(self.arguments[0])
-        uses = ", ".join(f"`{name}`" for name in thm.uses)
         text = "\n".join(
             [
+                "```{index}",
+                f"single: {thm.title.replace(';', ',')}",
+                f"single: theorem; {thm.id}",
+                *[f"pair: {name}; {thm.id}" for name in thm.uses],
+                "```",
                 f"````{{prf:theorem}} {_escape(thm.title)}",
                 f":label: {thm.id}",
                 "",
                 thm.statement,
                 "",
                 f"*Source:* {_escape(thm.source)}.",
-                f"*Checked as* `{thm.id}` (judges {uses}): `rlref check --only {thm.id}`.",
+                f"*Checked as* `{thm.id}` (judges FUNCTIONS): `rlref check --only {thm.id}`.",
                 "````",
             ]
         )
-        container = nodes.container()
-        self.state.nested_parse(StringList(text.splitlines()), self.content_offset, container)
-        return list(container.children)
+        out = _parse(self, text)
+        for paragraph in [n for node in out for n in node.findall(nodes.paragraph)]:
+            for child in list(paragraph.findall(nodes.Text)):
+                if "FUNCTIONS" in child.astext():
+                    before, after = child.astext().split("FUNCTIONS", 1)
+                    parts: list[nodes.Node] = [nodes.Text(before)]
+                    for i, name in enumerate(thm.uses):
+                        if i:
+                            parts.append(nodes.Text(", "))
+                        parts.append(function_ref(name, name, function=name))
+                    parts.append(nodes.Text(after))
+                    child.parent.replace(child, parts)
+        return out
+
+
+class ReferenceListing(LiteralInclude):
+    """``literalinclude`` that anchors a function of ``reference/`` and links to its theorems."""
+
+    def run(self) -> list[nodes.Node]:
+        out = super().run()
+        name = self.options.get("pyobject")
+        if not name or "reference" not in self.arguments[0] or not out:
+            return out
+        import theory
+
+        env = self.env
+        anchor = f"listing-{name.replace('.', '-').replace('_', '-')}"
+        taken = env.temp_data.setdefault("rlref_anchors", [])
+        if anchor in taken:
+            anchor = f"{anchor}-{len(taken)}"
+        taken.append(anchor)
+        out[0]["ids"].append(anchor)
+        listings = getattr(env, "rlref_listings", {})
+        env.rlref_listings = listings  # type: ignore[attr-defined]
+        listings.setdefault(name, []).append((env.docname, anchor))
+        judged_by = [thm.id for thm in theory.all_theorems() if name in thm.uses]
+        if judged_by:
+            refs = ", ".join(f"{{prf:ref}}`{i}`" for i in judged_by)
+            note = _parse(self, f"`{name}` is judged by {refs}.")
+            for node in note:
+                node["classes"].append("rlref-judged-by")
+            out += note
+        return out
+
+
+class TheoremIndex(SphinxDirective):
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        import theory
+
+        rows = ["```{list-table}", ":header-rows: 1", ":widths: 14 40 46", ""]
+        rows += ["* - Theorem", "  - Statement", "  - Judges, and how to check it"]
+        for thm in theory.all_theorems():
+            uses = ", ".join(f"`{name}`" for name in thm.uses)
+            rows += [
+                f"* - {{prf:ref}}`{thm.id}`",
+                f"  - {_escape(thm.title)}",
+                f"  - {uses}: `rlref check --only {thm.id}`",
+            ]
+        rows.append("```")
+        return _parse(self, "\n".join(rows))
+
+
+def _link_functions(app: Sphinx, doctree: nodes.document, docname: str) -> None:
+    listings: dict[str, list[tuple[str, str]]] = getattr(app.env, "rlref_listings", {})
+    for node in list(doctree.findall(function_ref)):
+        name = node["function"]
+        places = listings.get(name, [])
+        literal = nodes.literal(name, name)
+        if not places:
+            node.replace_self(literal)
+            continue
+        here = [p for p in places if p[0] == docname]
+        target_doc, anchor = (here or places)[0]
+        uri = "" if target_doc == docname else app.builder.get_relative_uri(docname, target_doc)
+        ref = nodes.reference("", "", literal, internal=True, refuri=f"{uri}#{anchor}")
+        ref["reftitle"] = f"the listing of {name}"
+        node.replace_self(ref)
+
+
+def _purge(app: Sphinx, env: BuildEnvironment, docname: str) -> None:
+    listings = getattr(env, "rlref_listings", {})
+    for name in list(listings):
+        listings[name] = [p for p in listings[name] if p[0] != docname]
+
+
+def _merge(app: Sphinx, env: BuildEnvironment, docnames: set[str], other: BuildEnvironment) -> None:
+    listings = getattr(env, "rlref_listings", {})
+    env.rlref_listings = listings  # type: ignore[attr-defined]
+    for name, places in getattr(other, "rlref_listings", {}).items():
+        listings.setdefault(name, []).extend(p for p in places if p[0] in docnames)
 
 
 def setup(app: Sphinx) -> dict[str, Any]:
+    app.add_node(function_ref)
     app.add_directive("theorem-box", TheoremBox)
+    app.add_directive("theorem-index", TheoremIndex)
+    app.add_directive("literalinclude", ReferenceListing, override=True)
+    app.connect("doctree-resolved", _link_functions)
+    app.connect("env-purge-doc", _purge)
+    app.connect("env-merge-info", _merge)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -1,0 +1,213 @@
+"""The built book, read in a real browser at desktop and phone widths, as its readers read it.
+
+The book is served on 127.0.0.1 and read by Debian's Chromium through Playwright (a browser
+that downloads its own build does not run on these machines; ``make test`` installs
+Chromium with apt-get). On every page, at 1280 and at 390 pixels wide, after MathJax has
+typeset it (``tests/browser_checks.js``):
+
+- no element is wider than the text column unless a scroll container holds it;
+- every image is a figure with a caption;
+- no mathematics is left as raw TeX;
+- nothing is requested from anywhere but the book's own server;
+
+and the sidebar's toggle opens the chapter list (it is the only way to reach it on a phone),
+with one search control on screen. A machine with no Chromium fails here with a message
+saying how to install it, never a silent skip.
+"""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import os
+import shutil
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+HERE = Path(__file__).resolve().parent
+BOOK = HERE.parent / "book"
+CHECKS = (HERE / "browser_checks.js").read_text()
+WIDTHS = {"desktop": (1280, 900), "phone": (390, 844)}
+
+#: The search controls of the theme; exactly one must be on screen at any width (a second
+#: one comes with a second top bar when the theme and its base theme do not match).
+SEARCH = ".search-button, .search-button-field, form.bd-search"
+_ON_SCREEN = """(selector) => [...document.querySelectorAll(selector)].filter((e) => {
+  const r = e.getBoundingClientRect();
+  return r.width > 0 && r.height > 0 && r.right > 0 && r.left < innerWidth
+    && getComputedStyle(e).visibility !== "hidden";
+}).length"""
+
+
+def chromium() -> str:
+    path = os.environ.get("RLREF_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
+    if not path:
+        pytest.fail(
+            "the browser tests need Chromium: `make test` installs Debian's package "
+            "(apt-get install chromium) when run as root; otherwise install it, or point "
+            "RLREF_CHROMIUM at a Chromium binary"
+        )
+    return path
+
+
+def pages() -> list[str]:
+    toc = yaml.safe_load((BOOK / "_toc.yml").read_text())
+    return [toc["root"], *[c["file"] for part in toc["parts"] for c in part["chapters"]]]
+
+
+class _Quiet(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, format: str, *args: Any) -> None:
+        del format, args
+
+
+def serve(folder: Path) -> tuple[http.server.ThreadingHTTPServer, str]:
+    handler = functools.partial(_Quiet, directory=str(folder))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    return server, f"http://127.0.0.1:{server.server_address[1]}/"
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    path = chromium()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        # --no-sandbox: Chromium's own sandbox needs user namespaces, which a root CI
+        # container may not grant; the pages are the book's own.
+        b = p.chromium.launch(executable_path=path, args=["--no-sandbox"])
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def site(built: Path) -> Iterator[str]:
+    server, base = serve(built)
+    yield base
+    server.shutdown()
+
+
+Found = dict[str, dict[str, list[str]]]
+
+
+def read(browser: Any, base: str, names: list[str], width: str) -> tuple[Found, list[str]]:
+    """What browser_checks.js finds on each page, and every request that left the server."""
+    w, h = WIDTHS[width]
+    page = browser.new_page(viewport={"width": w, "height": h})
+    remote: list[str] = []
+    page.on("request", lambda r: None if r.url.startswith((base, "data:", "blob:")) else remote.append(r.url))
+    found = {}
+    try:
+        for name in names:
+            page.goto(f"{base}{name}.html", wait_until="load")
+            page.evaluate("() => window.MathJax ? MathJax.startup.promise : null")
+            found[name] = page.evaluate(CHECKS)
+    finally:
+        page.close()
+    return found, remote
+
+
+def problems_of(found: Found, width: str) -> list[str]:
+    what = {
+        "overflow": "wider than the column, with no scroll container",
+        "uncaptioned": "an image with no figure caption",
+        "rawTex": "mathematics left as raw TeX",
+    }
+    return [
+        f"{name} ({width}): {what[kind]}: {item}"
+        for name, kinds in found.items()
+        for kind, items in kinds.items()
+        for item in items
+    ]
+
+
+@pytest.mark.book
+@pytest.mark.parametrize("width", list(WIDTHS))
+def test_every_page_reads_well(browser: Any, site: str, width: str) -> None:
+    found, remote = read(browser, site, pages(), width)
+    assert set(found) == set(pages())
+    problems = problems_of(found, width)
+    problems += [f"a request to {url} ({width})" for url in remote]
+    assert not problems, "\n".join(problems)
+
+
+@pytest.mark.book
+def test_the_sidebar_toggle_opens_the_chapter_list_on_a_phone(browser: Any, site: str) -> None:
+    page = browser.new_page(viewport={"width": WIDTHS["phone"][0], "height": WIDTHS["phone"][1]})
+    try:
+        page.goto(f"{site}value_iteration.html", wait_until="load")
+        links = page.locator(".bd-sidebar-primary nav.bd-links")
+        assert not _in_view(links), "the chapter list is on screen before the toggle is pressed"
+        assert page.evaluate(_ON_SCREEN, SEARCH) == 1
+        page.locator(".primary-toggle:visible").first.click()
+        page.wait_for_timeout(400)  # the sidebar slides in
+        assert _in_view(links), "pressing the sidebar toggle does not open the chapter list"
+        hrefs = links.locator("a").evaluate_all("els => els.map(e => e.getAttribute('href'))")
+        # the page being read is linked as "#"; every other chapter by its file
+        listed = {h.split("#")[0] or "value_iteration.html" for h in hrefs if h is not None}
+        missing = [n for n in pages()[1:] if f"{n}.html" not in listed]
+        assert not missing, f"chapters missing from the list: {missing}"
+    finally:
+        page.close()
+
+
+@pytest.mark.book
+def test_the_sidebar_toggle_hides_and_shows_the_chapter_list_on_a_desktop(browser: Any, site: str) -> None:
+    page = browser.new_page(viewport={"width": WIDTHS["desktop"][0], "height": WIDTHS["desktop"][1]})
+    try:
+        page.goto(f"{site}value_iteration.html", wait_until="load")
+        links = page.locator(".bd-sidebar-primary nav.bd-links")
+        assert _in_view(links), "the chapter list is not on screen at desktop width"
+        assert page.evaluate(_ON_SCREEN, SEARCH) == 1
+        toggle = page.locator(".primary-toggle:visible").first
+        toggle.click()
+        page.wait_for_timeout(400)
+        assert not _in_view(links), "the sidebar toggle does not hide the chapter list"
+        toggle.click()
+        page.wait_for_timeout(400)
+        assert _in_view(links), "the sidebar toggle does not bring the chapter list back"
+    finally:
+        page.close()
+
+
+def _in_view(locator: Any) -> bool:
+    box = locator.bounding_box()
+    return bool(locator.is_visible() and box and box["x"] >= 0 and box["width"] > 0)
+
+
+# ---------------------------------------------------------------- the checks can fail
+_BAD_PAGE = r"""<!doctype html><html><head><meta name="viewport" content="width=device-width">
+<style>article { width: 300px; }</style></head><body><main><article class="bd-article">
+<p>An inline formula <span class="math notranslate nohighlight">\(x^2\)</span> left untypeset.</p>
+<p>Raw display math in text: $$ \frac{a}{b} $$</p>
+<div style="width: 600px">a block wider than the column</div>
+<div style="overflow-x: auto"><div style="width: 600px">a wide block that scrolls</div></div>
+<img src="plot.png">
+<figure><img src="captioned.png"><figcaption>Figure 1: a caption</figcaption></figure>
+<img src="http://example.invalid/remote.png" alt="">
+</article></main></body></html>"""
+
+
+def test_the_checks_see_what_they_look_for(browser: Any, tmp_path: Path) -> None:
+    """The page-level checks report each defect of a page made to have them, and nothing else."""
+    (tmp_path / "bad.html").write_text(_BAD_PAGE)
+    server, base = serve(tmp_path)
+    try:
+        found, remote = read(browser, base, ["bad"], "desktop")
+    finally:
+        server.shutdown()
+    result = found["bad"]
+    assert [o for o in result["overflow"] if "wider than the column" in o] and not [
+        o for o in result["overflow"] if "scrolls" in o
+    ], result["overflow"]
+    assert "plot.png" in result["uncaptioned"] and "captioned.png" not in result["uncaptioned"]
+    assert any("x^2" in r for r in result["rawTex"]) and any("frac" in r for r in result["rawTex"])
+    assert remote == ["http://example.invalid/remote.png"]
+    assert len(problems_of(found, "desktop")) == len(result["overflow"]) + len(result["uncaptioned"]) + len(
+        result["rawTex"]
+    )
