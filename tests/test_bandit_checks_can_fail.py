@@ -44,6 +44,23 @@ def softmax_times_tau(q: Any, tau: float) -> np.ndarray:
     return e / e.sum(axis=-1, keepdims=True)
 
 
+def softmax_normalized_over_the_batch(q: Any, tau: float) -> np.ndarray:
+    """BUG: divided by the sum over the whole batch, not over each row's actions."""
+    z = np.asarray(q, dtype=float) / tau
+    e = np.exp(z - z.max())
+    return e / e.sum() * (e.shape[0] if e.ndim == 2 else 1)
+
+
+def ucb_scores_default_c_two(q: Any, counts: Any, t: Any, c: float = 2.0) -> np.ndarray:
+    """BUG: the default exploration constant is 2 (Sutton & Barto's figure) instead of UCB1's sqrt 2."""
+    return ref.ucb_scores(q, counts, t, c)
+
+
+def ucb_scores_first_t_for_all_rows(q: Any, counts: Any, t: Any, c: float = 2.0**0.5) -> np.ndarray:
+    """BUG: a batch scored with the first row's t for every row."""
+    return ref.ucb_scores(q, counts, np.asarray(t).ravel()[0], c)
+
+
 def hoeffding_without_range(n: Any, epsilon: Any, low: float = 0.0, high: float = 1.0) -> np.ndarray:
     """BUG: exp(-2 n eps^2), the range (b - a) of the variables forgotten."""
     return np.exp(-2.0 * np.asarray(n, dtype=float) * np.asarray(epsilon, dtype=float) ** 2)
@@ -197,6 +214,9 @@ MUTANTS = [
     ("softmax-limits", "tau as inverse temperature", {"softmax_probs": softmax_times_tau}),
     ("hoeffding-inequality", "range forgotten", {"hoeffding_bound": hoeffding_without_range}),
     ("ucb-radius", "misplaced square root", {"ucb_scores": ucb_scores_misplaced_sqrt}),
+    ("ucb-radius", "default c = 2", {"ucb_scores": ucb_scores_default_c_two}),
+    ("ucb-radius", "one t for the batch", {"ucb_scores": ucb_scores_first_t_for_all_rows}),
+    ("softmax-limits", "normalized over the batch", {"softmax_probs": softmax_normalized_over_the_batch}),
     ("ucb-regret", "logarithm forgotten", {"UCB": UCBWithoutLog}),
     ("epsilon-greedy-linear-regret", "epsilon decayed as 1/t", {"EpsilonGreedy": EpsilonGreedyDecaying}),
     ("sublinear-regret", "successes and failures swapped", {"ThompsonBeta": ThompsonSwapped}),

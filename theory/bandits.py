@@ -215,6 +215,17 @@ $|\pi_\tau(a) - 1/k| \le (e^{r/\tau} - 1)/k \to 0$ as $\tau \to \infty$ (uniform
     chapter="bandits",
 )
 def check_softmax_limits(ex: dict[str, Any], impl: Any) -> None:
+    # The rows of a batch are distributions of their own: one call on the whole batch gives,
+    # row by row, what one call per row gives.
+    if ex["q"].ndim == 2 and ex["q"].shape[0] > 1:
+        whole = np.asarray(call(impl, "softmax_probs", ex["q"].copy(), 1.0), dtype=float)
+        rows = np.array([np.asarray(call(impl, "softmax_probs", q.copy(), 1.0), dtype=float)
+                         for q in ex["q"]])
+        if whole.shape != rows.shape or not np.allclose(whole, rows, rtol=1e-9, atol=1e-15):
+            raise TheoremViolation(
+                f"softmax_probs of the batch q = {fmt(ex['q'])} is {fmt(whole)}, "
+                f"but row by row it is {fmt(rows)}"
+            )
     for q in ex["q"]:
         k = q.size
         best = q == q.max()
@@ -311,7 +322,8 @@ def _radius_examples(draw: Any) -> dict[str, Any]:
 Setting Hoeffding's bound for rewards in $[0, 1]$ after $n$ plays equal to $t^{-4}$,
 $e^{-2 n \varepsilon^2} = t^{-4}$, and solving for $\varepsilon > 0$ gives
 $\varepsilon = \sqrt{2 \ln t / n}$: UCB1's score is $Q(a) + \sqrt{2 \ln t / N(a)}$, which
-is `ucb_scores` with $c = \sqrt 2$.
+is `ucb_scores` with $c = \sqrt 2$, its default. An arm never played scores $+\infty$, and in
+a batch each row is scored with its own $t$.
 """,
     source=f"{AUER}, Figure 1 and the proof of Theorem 1; Sutton & Barto (2018), equation (2.10)",
     uses=("ucb_scores", "hoeffding_bound"),
@@ -328,6 +340,29 @@ def check_ucb_radius(ex: dict[str, Any], impl: Any) -> None:
     if scores.shape != q.shape or not np.allclose(scores - q, radius, rtol=1e-9, atol=1e-12):
         raise TheoremViolation(
             f"ucb_scores - q = {fmt(scores - q)}, the radius sqrt(2 ln t / n) = {fmt(radius)}"
+        )
+    default = np.asarray(call(impl, "ucb_scores", q.copy(), counts.copy(), t), dtype=float)
+    if default.shape != q.shape or not np.allclose(default, scores, rtol=1e-12, atol=0):
+        raise TheoremViolation(f"ucb_scores without c gives {fmt(default)}, with c = sqrt 2 {fmt(scores)}")
+    # A batch of two rows, the second with one arm never played and its own t.
+    unplayed = counts.copy()
+    unplayed[0] = 0.0
+    batch_t = np.array([t, t + 1])
+    both = np.asarray(
+        call(impl, "ucb_scores", np.stack([q, q]), np.stack([counts, unplayed]), batch_t, math.sqrt(2.0)),
+        dtype=float,
+    )
+    second = q + np.sqrt(2 * math.log(t + 1) / np.where(unplayed > 0, unplayed, 1.0))
+    second[0] = np.inf
+    if (
+        both.shape != (2, q.size)
+        or not np.allclose(both[0], scores, rtol=1e-12, atol=0)
+        or not np.array_equal(np.isinf(both[1]), np.isinf(second))
+        or not np.allclose(both[1][1:], second[1:], rtol=1e-9, atol=1e-12)
+    ):
+        raise TheoremViolation(
+            f"ucb_scores of the batch (t = {batch_t.tolist()}, counts {fmt(np.stack([counts, unplayed]))}) "
+            f"is {fmt(both)}; row by row it is {fmt(np.stack([scores, second]))}"
         )
     conf = np.asarray(call(impl, "hoeffding_bound", counts, radius), dtype=float)
     if not np.allclose(conf, float(t) ** -4, rtol=1e-7, atol=0):
