@@ -20,6 +20,27 @@ def test_sample_never_draws_an_action_of_probability_zero() -> None:
         np.testing.assert_allclose(counts / 1e5, p, atol=0.01)
 
 
+class _Uniforms:
+    """A generator whose uniforms are given: the edges of [0, 1) that a real one almost never draws."""
+
+    def __init__(self, u: float) -> None:
+        self.u = u
+
+    def random(self, shape: tuple[int, ...]) -> np.ndarray:
+        return np.full(shape, self.u)
+
+
+@pytest.mark.parametrize("u", [0.0, 0.25, 0.5, np.nextafter(1.0, 0.0)])
+def test_sample_inverts_the_cdf_exactly_at_its_steps(u: float) -> None:
+    # Inverse-CDF sampling returns the first action a with u < F(a). At u = 0 a leading
+    # zero-probability action must be skipped, and at u = F(a) exactly the draw is the next
+    # action: [0, 0.25, 0.25, 0.5] has F = 0, 0.25, 0.5, 1.
+    p = np.array([0.0, 0.25, 0.25, 0.5])
+    expected = int(np.argmax(u < np.cumsum(p)))
+    assert sample(p, _Uniforms(u)) == expected  # type: ignore[arg-type]
+    assert expected != 0
+
+
 def test_sample_is_reproducible_and_shaped_like_the_batch() -> None:
     probs = softmax_probs(np.arange(12.0).reshape(3, 4), tau=2.0)
     a = sample(probs, np.random.default_rng(5))

@@ -49,13 +49,14 @@ class TheoremBox(SphinxDirective):
         import theory
 
         thm = theory.get(self.arguments[0])
+        entries = [
+            f"single: {thm.title.replace(';', ',')}",
+            f"single: theorem; {thm.id}",
+            *[f"pair: {name}; {thm.id}" for name in thm.uses],
+        ]
         text = "\n".join(
             [
-                "```{index}",
-                f"single: {thm.title.replace(';', ',')}",
-                f"single: theorem; {thm.id}",
-                *[f"pair: {name}; {thm.id}" for name in thm.uses],
-                "```",
+                *[line for entry in entries for line in (f"```{{index}} {entry}", "```")],
                 f"````{{prf:theorem}} {_escape(thm.title)}",
                 f":label: {thm.id}",
                 "",
@@ -127,7 +128,12 @@ class TheoremIndex(SphinxDirective):
                 f"  - {uses}: `rlref check --only {thm.id}`",
             ]
         rows.append("```")
-        return _parse(self, "\n".join(rows))
+        out = _parse(self, "\n".join(rows))
+        names = {name for thm in theory.all_theorems() for name in thm.uses}
+        for node in [n for top in out for n in top.findall(nodes.literal)]:
+            if node.astext() in names:
+                node.replace_self(function_ref(node.astext(), node.astext(), function=node.astext()))
+        return out
 
 
 def _link_functions(app: Sphinx, doctree: nodes.document, docname: str) -> None:
