@@ -63,6 +63,26 @@ def test_chapters_have_figures_and_typeset_math(built: Path) -> None:
         assert "\\(" in html or "\\[" in html or "math notranslate" in html
 
 
+#: The algorithm boxes (``prf:algorithm``) of the notes' algorithms, by page.
+ALGORITHMS = {
+    "value_iteration": ["alg-value-iteration"],
+    "policy_iteration": ["alg-policy-iteration"],
+    "td_prediction": ["alg-td0"],
+    "td_control": ["alg-q-learning-sarsa"],
+    "double_q": ["alg-double-q-learning"],
+    "bandits": ["alg-ucb1"],
+    "fitted_value_iteration": ["alg-fitted-value-iteration"],
+}
+
+
+@pytest.mark.book
+def test_the_algorithms_are_numbered_pseudocode_boxes(built: Path) -> None:
+    for page, labels in ALGORITHMS.items():
+        page_html = (built / f"{page}.html").read_text()
+        found = re.findall(r'<div class="proof algorithm admonition" id="([^"]+)">', page_html)
+        assert found == labels, f"{page}: algorithm boxes {found}, expected {labels}"
+
+
 # ---------------------------------------------------------------- the theorem boxes
 # sphinx-proof renders ``{prf:theorem}`` (which ``{theorem-box} ID`` of book/_ext/rlref_book.py
 # expands to) as <div class="proof theorem admonition" id="ID">, a title paragraph
