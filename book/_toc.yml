@@ -26,4 +26,5 @@ parts:
   - caption: Appendix
     chapters:
       - file: theorems
+      - file: published
       - file: performance

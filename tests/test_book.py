@@ -21,7 +21,7 @@ BOOK = ROOT / "book"
 
 
 #: Pages that are not chapters: no figure is expected of them.
-NO_FIGURES = {"intro", "notation", "theorems"}
+NO_FIGURES = {"intro", "notation", "theorems", "published"}
 
 
 def _chapters() -> list[str]:
