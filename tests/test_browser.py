@@ -17,6 +17,7 @@ saying how to install it, never a silent skip.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import http.server
 import os
@@ -136,43 +137,45 @@ def test_every_page_reads_well(browser: Any, site: str, width: str) -> None:
     assert not problems, "\n".join(problems)
 
 
-@pytest.mark.book
-def test_the_sidebar_toggle_opens_the_chapter_list_on_a_phone(browser: Any, site: str) -> None:
-    page = browser.new_page(viewport={"width": WIDTHS["phone"][0], "height": WIDTHS["phone"][1]})
+@contextlib.contextmanager
+def chapter(browser: Any, site: str, width: str) -> Iterator[tuple[Any, Any]]:
+    """A chapter open at ``width``, with its sidebar's chapter list; one search control on screen."""
+    w, h = WIDTHS[width]
+    page = browser.new_page(viewport={"width": w, "height": h})
     try:
         page.goto(f"{site}value_iteration.html", wait_until="load")
-        links = page.locator(".bd-sidebar-primary nav.bd-links")
+        assert page.evaluate(_ON_SCREEN, SEARCH) == 1, "not exactly one search control on screen"
+        yield page, page.locator(".bd-sidebar-primary nav.bd-links")
+    finally:
+        page.close()
+
+
+def press_toggle(page: Any) -> None:
+    page.locator(".primary-toggle:visible").first.click()
+    page.wait_for_timeout(400)  # the sidebar slides
+
+
+@pytest.mark.book
+def test_the_sidebar_toggle_opens_the_chapter_list_on_a_phone(browser: Any, site: str) -> None:
+    with chapter(browser, site, "phone") as (page, links):
         assert not _in_view(links), "the chapter list is on screen before the toggle is pressed"
-        assert page.evaluate(_ON_SCREEN, SEARCH) == 1
-        page.locator(".primary-toggle:visible").first.click()
-        page.wait_for_timeout(400)  # the sidebar slides in
+        press_toggle(page)
         assert _in_view(links), "pressing the sidebar toggle does not open the chapter list"
         hrefs = links.locator("a").evaluate_all("els => els.map(e => e.getAttribute('href'))")
         # the page being read is linked as "#"; every other chapter by its file
         listed = {h.split("#")[0] or "value_iteration.html" for h in hrefs if h is not None}
         missing = [n for n in pages()[1:] if f"{n}.html" not in listed]
         assert not missing, f"chapters missing from the list: {missing}"
-    finally:
-        page.close()
 
 
 @pytest.mark.book
 def test_the_sidebar_toggle_hides_and_shows_the_chapter_list_on_a_desktop(browser: Any, site: str) -> None:
-    page = browser.new_page(viewport={"width": WIDTHS["desktop"][0], "height": WIDTHS["desktop"][1]})
-    try:
-        page.goto(f"{site}value_iteration.html", wait_until="load")
-        links = page.locator(".bd-sidebar-primary nav.bd-links")
+    with chapter(browser, site, "desktop") as (page, links):
         assert _in_view(links), "the chapter list is not on screen at desktop width"
-        assert page.evaluate(_ON_SCREEN, SEARCH) == 1
-        toggle = page.locator(".primary-toggle:visible").first
-        toggle.click()
-        page.wait_for_timeout(400)
+        press_toggle(page)
         assert not _in_view(links), "the sidebar toggle does not hide the chapter list"
-        toggle.click()
-        page.wait_for_timeout(400)
+        press_toggle(page)
         assert _in_view(links), "the sidebar toggle does not bring the chapter list back"
-    finally:
-        page.close()
 
 
 def _in_view(locator: Any) -> bool:
