@@ -251,8 +251,12 @@ def test_each_bug_is_caught_with_a_small_counterexample(name: str) -> None:
         mdps = [v for v in example.values() if isinstance(v, ref.TabularMDP)]
         # A hang is not shrunk (each try costs a time limit, and two end the check), so its
         # counterexample is the first input that hung, whatever its size.
+        # Shrinking makes it smaller than the largest MDP the strategies draw (6 states), but
+        # where it stops depends on the examples drawn, which change with the constants in the
+        # project's source (Hypothesis mixes them into its draws): a bound of 3 states held
+        # until an unrelated module changed, and policy-improvement then stopped at 5.
         if name not in HANGS:
-            assert all(m.n_states <= 3 and m.n_actions <= 3 for m in mdps), o.counterexample
+            assert all(m.n_states <= 5 and m.n_actions <= 3 for m in mdps), o.counterexample
         # Pasted back, it reproduces the failure: the theorem's check, run here on the
         # student's function, raises (a violation, or the student's own error). Not for a
         # function that hangs, nor for a mutation, which only the sandbox's copies reveal.

@@ -9,7 +9,6 @@ tolerances wide enough for the extra noise of few runs; each test cites its figu
 from __future__ import annotations
 
 import functools
-
 from collections.abc import Callable
 
 import numpy as np

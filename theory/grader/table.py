@@ -625,24 +625,39 @@ def _agree_episodes(name: str) -> Any:
     control = name in _CONTROL_LOOPS
 
     def check(ex: dict[str, Any], impl: Any) -> None:
-        def run() -> Any:
+        def run(policy: Any = None, epsilon: Any = None) -> Any:
             env = TabularEnv(ex["P"], ex["R_sas"], ex["initial"], ex["terminal"], ex["gamma"])
             rng = np.random.default_rng(ex["seed"])
             if control:
+                eps = ex["epsilon"] if epsilon is None else epsilon
                 return getattr(impl, name)(
-                    env, ex["n_episodes"], rng, alpha=ex["alpha"], epsilon=ex["epsilon"], Q0=ex["Q0"].copy()
+                    env, ex["n_episodes"], rng, alpha=ex["alpha"], epsilon=eps, Q0=ex["Q0"].copy()
                 )
-            head = (env, ex["policy"].copy()) + ((ex["lambda_"],) if "lambda_" in ex else ())
+            pi = (ex["policy"] if policy is None else policy).copy()
+            head = (env, pi) + ((ex["lambda_"],) if "lambda_" in ex else ())
             return getattr(impl, name)(*head, ex["n_episodes"], rng, alpha=ex["alpha"], V0=ex["V0"].copy())
 
-        first, second = run(), run()
         table, start = ("Q", ex["Q0"]) if control else ("V", ex["V0"])
-        got, again = getattr(first, table), getattr(second, table)
-        if not (np.array_equal(got, again) and np.array_equal(first.episode_returns, second.episode_returns)):
-            raise TheoremViolation(
-                f"{name} gave two results for the same seed: {table} = {fmt(got)}, then {fmt(again)}; "
-                "draw every random number from the rng argument"
-            )
+        first, second = run(), run()
+        # Random numbers drawn elsewhere than from rng change a result only where the agent's
+        # choices are random: with a deterministic policy (or epsilon = 0) they would go
+        # unseen, so the same seed is also tried with a policy that randomizes every choice.
+        S, A = ex["R_sas"].shape[:2]
+        pairs = [(first, second)]
+        if A > 1 and not control and np.ndim(ex["policy"]) == 1:
+            uniform = np.full((S, A), 1.0 / A)
+            pairs.append((run(policy=uniform), run(policy=uniform)))
+        if A > 1 and control and ex["epsilon"] == 0:
+            pairs.append((run(epsilon=1.0), run(epsilon=1.0)))
+        for one, other in pairs:
+            got, again = getattr(one, table), getattr(other, table)
+            same = np.array_equal(got, again) and np.array_equal(one.episode_returns, other.episode_returns)
+            if not same:
+                raise TheoremViolation(
+                    f"{name} gave two results for the same seed: {table} = {fmt(got)}, then {fmt(again)}; "
+                    "draw every random number from the rng argument"
+                )
+        got = getattr(first, table)
         differs = np.any(got != start, axis=1) if control else got != start
         changed = np.flatnonzero(ex["terminal"] & differs)
         if changed.size:
