@@ -31,4 +31,6 @@ parts:
       - file: grading
   - caption: Appendix
     chapters:
+      - file: theorems
+      - file: published
       - file: performance
