@@ -72,6 +72,14 @@ def load(path: Path) -> ModuleType:
 
 
 # ---------------------------------------------------------------- buggy submissions
+#: Checks that catch a bug on some seeds only: they may fail too, without being required to.
+#: value-q-consistency catches these two in 10 and 11 of 12 seeds at the grader's 30 examples
+#: (the bug shows only where the drawn MDP's last or terminal state has a value to lose), and
+#: which seed a run sees depends on the constants of every loaded module.
+MAY_ALSO_FAIL = {
+    "bug_terminal_bootstrapped.py": {"value-q-consistency"},
+    "bug_pins_last_state.py": {"value-q-consistency"},
+}
 #: file -> (function, the checks that must catch its bug, text the report must show)
 BUGS: dict[str, tuple[str, set[str], str]] = {
     "bug_missing_discount.py": (
@@ -86,7 +94,7 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
     ),
     "bug_terminal_bootstrapped.py": (
         "policy_evaluation",
-        {"value-q-consistency", "policy-evaluation-matches-reference"},
+        {"policy-evaluation-matches-reference"},
         "gamma=1.0",
     ),
     "bug_inplace_backup.py": (
@@ -136,7 +144,7 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
     ),
     "bug_pins_last_state.py": (
         "policy_evaluation",
-        {"value-q-consistency", "policy-evaluation-matches-reference"},
+        {"policy-evaluation-matches-reference"},
         "expected (the reference) [0., 1.], got [0., 0.]",
     ),
     "bug_pi_tie_cycle.py": (
@@ -232,13 +240,18 @@ def overlay(module: ModuleType, function: str) -> SimpleNamespace:
 @pytest.mark.parametrize("name", sorted(BUGS))
 def test_each_bug_is_caught_with_a_small_counterexample(name: str) -> None:
     function, must_fail, shown = BUGS[name]
-    report = run(name, checks=must_fail)
+    may_fail = MAY_ALSO_FAIL.get(name, set())
+    report = run(name, checks=must_fail | may_fail)
     failed = {o.check_id for o in report.of(function) if not o.passed}
-    assert must_fail == failed, f"{name}: expected {sorted(must_fail)} to fail, failed {sorted(failed)}"
+    assert must_fail <= failed <= must_fail | may_fail, (
+        f"{name}: expected {sorted(must_fail)} to fail (perhaps {sorted(may_fail)} too), "
+        f"failed {sorted(failed)}"
+    )
     text = render_text(report)
-    assert f"FAIL  {function}  0/{len(must_fail)}" in text and shown in text
+    passed = len(must_fail | may_fail) - len(failed)
+    assert f"FAIL  {function}  {passed}/{len(must_fail | may_fail)}" in text and shown in text
     module = load(SUBMISSIONS / name)  # the buggy (not hostile) files are safe to import here
-    for o in report.of(function):
+    for o in [o for o in report.of(function) if not o.passed]:
         assert o.message and o.hint
         # The statement of the broken theorem is in the report, next to its id.
         assert f"FAIL {function}: {o.check_id} ({o.title})" in text
