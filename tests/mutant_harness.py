@@ -28,9 +28,13 @@ def overlay(**overrides: Any) -> SimpleNamespace:
     return SimpleNamespace(**names)
 
 
-def assert_caught(theorem_id: str, bug: str, overrides: dict[str, Any], max_examples: int) -> None:
+def assert_caught(
+    theorem_id: str, bug: str, overrides: dict[str, Any], max_examples: int, shrink_limit: float | None = None
+) -> None:
     impl = overlay(**overrides)
-    result = theory.run_theorem(theorem_id, impl, max_examples=max_examples, seed_value=0)
+    result = theory.run_theorem(
+        theorem_id, impl, max_examples=max_examples, seed_value=0, shrink_limit=shrink_limit
+    )
     assert result.status == "failed", f"{theorem_id} did not catch: {bug}"
     assert result.counterexample is not None
     namespace: dict[str, Any] = {}

@@ -11,10 +11,7 @@ from typing import Any
 
 import mcts_mutants as mm
 import pytest
-from mutant_harness import _IMPORTED, overlay, theorems_of
-
-import reference as ref
-import theory
+from mutant_harness import assert_caught, theorems_of
 
 MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
     ("mcts-backup-is-mean", "same sign for both players", {"mcts_backup": mm.backup_same_sign}),
@@ -39,16 +36,7 @@ MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
 def test_check_catches_the_bug(theorem_id: str, bug: str, overrides: dict[str, Any]) -> None:
     """As ``mutant_harness.assert_caught``, with shrinking cut short at 3 s: these checks run
     searches, and a counterexample only has to replay, not to be minimal."""
-    impl = overlay(**overrides)
-    result = theory.run_theorem(theorem_id, impl, max_examples=60, seed_value=0, shrink_limit=3.0)
-    assert result.status == "failed", f"{theorem_id} did not catch: {bug}"
-    assert result.counterexample is not None
-    namespace: dict[str, Any] = {}
-    exec(result.counterexample, namespace)
-    example = {k: v for k, v in namespace.items() if not k.startswith("__") and k not in _IMPORTED}
-    with pytest.raises(Exception):  # noqa: B017  (TheoremViolation or the bug's own error)
-        theory.get(theorem_id).check(example, impl)
-    theory.get(theorem_id).check(example, ref)
+    assert_caught(theorem_id, bug, overrides, max_examples=60, shrink_limit=3.0)
 
 
 def test_every_mcts_theorem_has_a_mutant() -> None:

@@ -39,6 +39,11 @@ def vector(out: Any, n: int, what: str) -> np.ndarray:
 
 
 def matrix(out: Any, shape: tuple[int, int], what: str) -> np.ndarray:
+    return array(out, shape, what)
+
+
+def array(out: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """``out`` as a finite float array of exactly ``shape``, or a violation saying what it is."""
     try:
         arr = np.asarray(out, dtype=float)
     except (TypeError, ValueError) as exc:

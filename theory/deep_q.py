@@ -19,6 +19,7 @@ from hypothesis.extra import numpy as hnp
 
 import reference as ref
 
+from ._judging import array as _array
 from ._judging import call, fmt
 from .registry import TheoremViolation, theorem
 
@@ -36,18 +37,6 @@ RTOL = 1e-9
 
 def _sup(x: Any) -> float:
     return float(np.max(np.abs(np.asarray(x, dtype=float)), initial=0.0))
-
-
-def _array(out: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
-    try:
-        arr = np.asarray(out, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise TheoremViolation(f"{what} is not an array of numbers: {out!r}") from exc
-    if arr.shape != shape:
-        raise TheoremViolation(f"{what} has shape {arr.shape}, expected {shape}")
-    if not np.all(np.isfinite(arr)):
-        raise TheoremViolation(f"{what} has non-finite entries: {fmt(arr)}")
-    return arr
 
 
 def _close(got: np.ndarray, want: np.ndarray, scale: float, what: str, context: str = "") -> None:
