@@ -2,9 +2,9 @@
 
 A mutant is the reference with one function replaced by a realistic buggy version.
 :func:`assert_caught` runs the theorem's check on it with a fixed seed (so the outcome is
-deterministic), and asserts that the check fails, that its smallest counterexample is
-Python which, pasted back, rebuilds an input on which the mutant fails again, and that the
-reference passes on that same input.
+deterministic), and asserts that the check fails, that its counterexample (the first failing
+example, unshrunk) is Python which, pasted back, rebuilds an input on which the mutant fails
+again, and that the reference passes on that same input.
 """
 
 from __future__ import annotations
@@ -28,13 +28,12 @@ def overlay(**overrides: Any) -> SimpleNamespace:
     return SimpleNamespace(**names)
 
 
-def assert_caught(
-    theorem_id: str, bug: str, overrides: dict[str, Any], max_examples: int, shrink_limit: float | None = None
-) -> None:
+def assert_caught(theorem_id: str, bug: str, overrides: dict[str, Any], max_examples: int) -> None:
     impl = overlay(**overrides)
-    result = theory.run_theorem(
-        theorem_id, impl, max_examples=max_examples, seed_value=0, shrink_limit=shrink_limit
-    )
+    # No shrinking: the question is whether the theorem catches the bug, and the first failing
+    # example replays as well as the smallest one. (Shrinking and its limits are tested in
+    # tests/test_time_limit.py, small counterexamples in tests/test_grading.py.)
+    result = theory.run_theorem(theorem_id, impl, max_examples=max_examples, seed_value=0, shrink=False)
     assert result.status == "failed", f"{theorem_id} did not catch: {bug}"
     assert result.counterexample is not None
     namespace: dict[str, Any] = {}

@@ -34,9 +34,7 @@ MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
     ("theorem_id", "bug", "overrides"), MUTANTS, ids=[f"{t}: {b}" for t, b, _ in MUTANTS]
 )
 def test_check_catches_the_bug(theorem_id: str, bug: str, overrides: dict[str, Any]) -> None:
-    """As ``mutant_harness.assert_caught``, with shrinking cut short at 3 s: these checks run
-    searches, and a counterexample only has to replay, not to be minimal."""
-    assert_caught(theorem_id, bug, overrides, max_examples=60, shrink_limit=3.0)
+    assert_caught(theorem_id, bug, overrides, max_examples=60)
 
 
 def test_every_mcts_theorem_has_a_mutant() -> None:
