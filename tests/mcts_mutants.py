@@ -8,15 +8,18 @@ mistakes in exact search and in the game rules.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
+from unittest import mock
 
 import numpy as np
 
 import reference as ref
-from reference.mcts import SQRT2, Node, _argmax_random, _expand
+import reference.mcts
+from reference.mcts import SQRT2, Node
 
 
 # ---------------------------------------------------------------- scores and backups
@@ -43,86 +46,26 @@ def backup_same_sign(q: Sequence[float], n: Sequence[int], movers: Sequence[int]
 
 
 # ---------------------------------------------------------------- searches with one bug
-def _uct_with(score: Callable[..., float], backup: Callable[..., Any]) -> Callable[..., Node]:
-    """The reference UCT loop with its score or its backup replaced."""
+def _search_with(search: str, **replaced: Callable[..., Any]) -> Callable[..., Node]:
+    """The reference search ``search`` of reference/mcts.py with the functions it calls by name
+    (``ucb1_score``, ``puct_score``, ``mcts_backup``) replaced for the length of each call."""
+    reference_search = getattr(reference.mcts, search)
 
-    def uct_search(
-        game: Any,
-        state: Any,
-        n_simulations: int,
-        rng: np.random.Generator,
-        c: float = SQRT2,
-        rollout: Any = ref.random_rollout,
-        root: Node | None = None,
-    ) -> Node:
-        root = Node(game, state) if root is None else root
-        for _ in range(n_simulations):
-            node, path = root, [root]
-            while not node.terminal and not node.untried:
-                kids = list(node.children.values())
-                node = kids[_argmax_random([score(k.Q, node.N, k.N, c) for k in kids], rng)]
-                path.append(node)
-            if node.untried:
-                a = node.untried.pop(int(rng.random() * len(node.untried)))
-                child = Node(game, game.next_state(node.state, a), mover=node.to_play)
-                node.children[a] = child
-                path.append(child)
-                node = child
-            g = rollout(game, node.state, rng)
-            path[0].N += 1
-            edges = path[1:]
-            q, n = backup([e.Q for e in edges], [e.N for e in edges], [e.mover for e in edges], g)
-            for e, qi, ni in zip(edges, q, n, strict=True):
-                e.Q, e.N = qi, ni
-        return root
+    @functools.wraps(reference_search)
+    def mutant(*args: Any, **kwargs: Any) -> Node:
+        with mock.patch.multiple(reference.mcts, **replaced):
+            return reference_search(*args, **kwargs)
 
-    return uct_search
+    return mutant
 
 
-uct_log_child = _uct_with(ucb1_log_child, ref.mcts_backup)
+uct_log_child = _search_with("uct_search", ucb1_score=ucb1_log_child)
 uct_log_child.__doc__ = "BUG: UCB1 with ln N(s, a) instead of ln N(s)."
-uct_same_sign = _uct_with(ref.ucb1_score, backup_same_sign)
+uct_same_sign = _search_with("uct_search", mcts_backup=backup_same_sign)
 uct_same_sign.__doc__ = "BUG: the same return backed up for both players."
-
-
-def _puct_with(score: Callable[..., float], backup: Callable[..., Any]) -> Callable[..., Node]:
-    def puct_search(
-        game: Any,
-        state: Any,
-        n_simulations: int,
-        evaluate: Any,
-        rng: np.random.Generator,
-        c: float = 1.25,
-        dirichlet_alpha: float | None = None,
-        noise_fraction: float = 0.25,
-        root: Node | None = None,
-    ) -> Node:
-        root = Node(game, state) if root is None else root
-        for _ in range(n_simulations):
-            node, path = root, [root]
-            while node.expanded and not node.terminal:
-                kids = list(node.children.values())
-                node = kids[_argmax_random([score(k.Q, k.prior, node.N, k.N, c) for k in kids], rng)]
-                path.append(node)
-            if node.terminal:
-                g = float(game.outcome(node.state, 0))
-            else:
-                priors, v = evaluate(node.state)
-                _expand(game, node, priors)
-                g = float(v) if node.to_play == 0 else -float(v)
-            path[0].N += 1
-            edges = path[1:]
-            q, n = backup([e.Q for e in edges], [e.N for e in edges], [e.mover for e in edges], g)
-            for e, qi, ni in zip(edges, q, n, strict=True):
-                e.Q, e.N = qi, ni
-        return root
-
-    return puct_search
-
-
-puct_same_sign = _puct_with(ref.puct_score, backup_same_sign)
+puct_same_sign = _search_with("puct_search", mcts_backup=backup_same_sign)
 puct_same_sign.__doc__ = "BUG: the same value backed up for both players."
-puct_no_one = _puct_with(puct_without_one, ref.mcts_backup)
+puct_no_one = _search_with("puct_search", puct_score=puct_without_one)
 puct_no_one.__doc__ = "BUG: PUCT without the 1 + N(s, a): division by zero on unvisited children."
 
 
