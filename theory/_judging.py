@@ -27,15 +27,7 @@ def call(impl: Any, name: str, *args: Any, **kwargs: Any) -> Any:
 
 
 def vector(out: Any, n: int, what: str) -> np.ndarray:
-    try:
-        arr = np.asarray(out, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise TheoremViolation(f"{what} is not an array of numbers: {out!r}") from exc
-    if arr.shape != (n,):
-        raise TheoremViolation(f"{what} has shape {arr.shape}, expected ({n},)")
-    if not np.all(np.isfinite(arr)):
-        raise TheoremViolation(f"{what} has non-finite entries: {fmt(arr)}")
-    return arr
+    return array(out, (n,), what)
 
 
 def matrix(out: Any, shape: tuple[int, int], what: str) -> np.ndarray:

@@ -992,14 +992,10 @@ def certainty_equivalence(ex: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, n
 
 
 def _one_hot_batch(ex: dict[str, Any], visited: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """phi(s) = the indicator of s among the visited states; phi(terminal) = 0."""
-    position = {int(v): i for i, v in enumerate(visited)}
-    X = np.zeros((ex["s_t"].size, visited.size))
-    X1 = np.zeros_like(X)
-    for t, (a, b) in enumerate(zip(ex["s_t"], ex["s_tp1"], strict=True)):
-        X[t, position[int(a)]] = 1.0
-        if int(b) != ex["n_states"]:
-            X1[t, position[int(b)]] = 1.0
+    """phi(s) = the indicator of s among the visited states; phi(terminal) = 0 (the terminal,
+    index n_states, is never among them)."""
+    X = (ex["s_t"][:, None] == visited).astype(float)
+    X1 = (ex["s_tp1"][:, None] == visited).astype(float)
     return X, X1
 
 
