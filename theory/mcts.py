@@ -30,14 +30,26 @@ KOCSIS = "Kocsis and Szepesvari (2006), Bandit based Monte-Carlo planning"
 BROWNE = "Browne et al. (2012), A survey of Monte Carlo tree search methods, Algorithm 2"
 SILVER = "Silver et al. (2016), Mastering the game of Go with deep neural networks and tree search, Methods"
 
-#: uct-finds-minimax: simulations per node of the tree, independent searches per example,
-#: and the number of those that may miss a minimax-optimal move. If one search misses with
-#: probability p <= 0.01, at least UCT_MAX_MISSES + 1 = 4 misses of 8 happen with
+#: uct-finds-minimax: the budgets tried, in simulations per node of the tree (each is tried
+#: only if the one before missed too often), independent searches per budget, and the number
+#: of those that may miss a minimax-optimal move. If a search at the largest budget misses
+#: with probability p <= 0.01, at least UCT_MAX_MISSES + 1 = 4 misses of 8 happen with
 #: probability at most C(8, 4) p^4 <= 7e-7 per example (4e-5 over 60 examples).
-#: Measured: 0 misses in 6000 searches (300 random trees x 20) at this budget.
-UCT_BUDGET_PER_NODE = 10
+#: Measured with c = 2 sqrt 2 (see UCT_C), 200 searches per budget on one-player traps (a sure
+#: 0 at the root against one winning line among losses, Coquelin and Munos 2007):
+#: [0, [[-1, [-1, -1, 1]]]] misses 0% at 10 per node; [0, [[-1, -1, [-1, -1, 1]]]] 53% at 10,
+#: 0% at 40; with the 1 four moves deep (13 nodes) 100% at 10, 97% at 40, 10.5% at 160 and 0
+#: of 40 at 640.
+UCT_BUDGETS_PER_NODE = (10, 40, 160, 640)
 UCT_RUNS = 8
 UCT_MAX_MISSES = 3
+#: UCB1's constant for payoffs in [-1, 1]: Auer et al.'s sqrt(2) is for rewards in [0, 1], and
+#: a payoff range of width 2 scales the confidence radius by 2. With c = sqrt 2 on these
+#: payoffs, a tree such as [0, [[-1, [-1, -1, 1]]]] (one player; the 1 is three moves deep)
+#: is missed in 63% of searches at 10 simulations per node, 20% at 40.
+UCT_C = 2.0 * math.sqrt(2.0)
+#: puct-with-exact-values: simulations per node of the subtree searched.
+PUCT_BUDGET_PER_NODE = 10
 #: PUCT's exploration constant in the checks (the reference's default, AlphaZero's c_init).
 PUCT_C = 1.25
 
@@ -329,15 +341,16 @@ def check_uct_root_is_ucb1(ex: dict[str, Any], impl: Any) -> None:
     title="UCT with enough simulations chooses a minimax-optimal move",
     statement=r"""
 On game trees of depth $\le 4$ and branching $\le 3$ with payoffs in $\{-1, 0, 1\}$ (two
-players alternating, or one player), UCT with
-$c = \sqrt 2$, random rollouts and a budget of $10$ simulations per node of the tree plays a
-most visited root move that is minimax-optimal (any of tied optimal moves counts) in at
-least 5 of 8 independent searches. UCT is consistent: its failure probability vanishes as the
-budget grows (Kocsis and Szepesvari 2006, Theorem 6). At this budget 0 of 6000 searches on
-300 random trees missed; if one search misses with probability $p \le 0.01$, the check fails
-with probability at most $\binom84 p^4 < 10^{-6}$. The budget is for gaps of at least 1
-between distinct values: with payoffs in steps of $\frac14$ it is not enough (3 of 300 trees
-hide a refutation at depth 4 that 140 simulations do not find).
+players alternating, or one player), UCT with random rollouts and $c = 2\sqrt 2$ (UCB1's
+$\sqrt 2$ is for returns in $[0, 1]$; a payoff range of width 2 doubles the confidence radius)
+plays a most visited root move that is minimax-optimal (any of tied optimal moves counts) in
+at least 5 of 8 independent searches, at a budget of $10$, else $40$, $160$ or $640$
+simulations per node of the tree. UCT is consistent: its failure probability vanishes as the budget grows
+(Kocsis and Szepesvari 2006, Theorem 6), but it can be exponentially slow on traps
+(Coquelin and Munos 2007): a single winning line four moves deep among losses, against a
+sure draw, is missed in 97% of searches at 40 simulations per node and 10% at 160. If one search at the largest budget misses
+with probability $p \le 0.01$, the check fails with probability at most
+$\binom84 p^4 < 10^{-6}$. The budgets are for gaps of at least 1 between distinct values.
 """,
     source=f"{KOCSIS}, Theorem 6; {NOTES}",
     uses=("uct_search", "best_action"),
@@ -350,19 +363,22 @@ def check_uct_finds_minimax(ex: dict[str, Any], impl: Any) -> None:
         return  # the root is a leaf: there is no move to choose
     game = ref.TreeGame(tree, n_players)
     best = optimal_root_moves(tree, n_players)
-    budget = UCT_BUDGET_PER_NODE * _size(tree)
     rng = np.random.default_rng(ex["seed"])
-    chosen = []
-    for _ in range(UCT_RUNS):
-        root = call(impl, "uct_search", game, (), budget, rng)
-        chosen.append(int(call(impl, "best_action", root, rng)))
-    misses = sum(a not in best for a in chosen)
-    if misses > UCT_MAX_MISSES:
-        values = [minimax(sub, n_players, 1) for sub in tree]
-        raise TheoremViolation(
-            f"UCT with {budget} simulations chose root moves {chosen} in {UCT_RUNS} searches; the "
-            f"minimax values of the moves are {values}, optimal {sorted(best)}: {misses} misses"
-        )
+    for per_node in UCT_BUDGETS_PER_NODE:
+        budget = per_node * _size(tree)
+        chosen = []
+        for _ in range(UCT_RUNS):
+            root = call(impl, "uct_search", game, (), budget, rng, UCT_C)
+            chosen.append(int(call(impl, "best_action", root, rng)))
+        misses = sum(a not in best for a in chosen)
+        if misses <= UCT_MAX_MISSES:
+            return
+    values = [minimax(sub, n_players, 1) for sub in tree]
+    raise TheoremViolation(
+        f"UCT (c = 2 sqrt 2) with {budget} simulations chose root moves {chosen} in {UCT_RUNS} "
+        f"searches; the minimax values of the moves are {values}, optimal {sorted(best)}: {misses} "
+        f"misses (and more than {UCT_MAX_MISSES} at the smaller budgets too)"
+    )
 
 
 # ---------------------------------------------------------------------------- PUCT
@@ -429,7 +445,7 @@ def check_puct_exact(ex: dict[str, Any], impl: Any) -> None:
                 f"after {explore} simulations from {path} (k = {k} moves, uniform prior) PUCT left moves "
                 f"{np.flatnonzero(N == 0).tolist()} unvisited (counts {fmt(N)})"
             )
-        budget = max(explore, UCT_BUDGET_PER_NODE * _size(sub))
+        budget = max(explore, PUCT_BUDGET_PER_NODE * _size(sub))
         root = call(impl, "puct_search", game, (), budget - explore, evaluate, rng, c=PUCT_C, root=root)
         N, _ = _root_counts(root, k, "puct_search")
         a = int(call(impl, "best_action", root, rng))
