@@ -10,7 +10,7 @@ MATHJAX := book/_mathjax/tex-svg-full.js
 BOOK_HTML := book/_build/html/index.html
 PYTEST_ARGS ?=
 
-.PHONY: all book test browser bench check mutate lint clean distclean
+.PHONY: all book test browser bench check seeds mutate lint clean distclean
 
 all: test
 
@@ -55,6 +55,20 @@ bench: $(STAMP)
 
 check: $(STAMP)
 	$(BIN)/rlref check
+
+# Every theorem on the reference under SEEDS fresh Hypothesis seeds (the default run checks
+# each on its fixed seed, in the book); a failure names its seed, which replays it with
+#   .venv/bin/python -m pytest -m fresh_seeds --hypothesis-seed=<seed>
+SEEDS ?= 20
+seeds: $(STAMP)
+	@failed=""; for i in $$(seq $(SEEDS)); do \
+	  s=$$(od -An -N4 -tu4 /dev/urandom | tr -d ' '); \
+	  echo "seed $$s ($$i of $(SEEDS))"; \
+	  $(BIN)/python -m pytest -n 2 -q -p no:cacheprovider -m fresh_seeds --hypothesis-seed=$$s $(PYTEST_ARGS) \
+	    || failed="$$failed $$s"; \
+	done; \
+	if [ -n "$$failed" ]; then echo "make seeds: failures under the seeds$$failed" >&2; exit 1; fi; \
+	echo "make seeds: $(SEEDS) seeds, no failure"
 
 # Mutation testing of reference/ with cosmic-ray, against the theorems and against the tests
 # (a full run takes days on two cores; not part of `make test`). A subset, e.g.:

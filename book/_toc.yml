@@ -23,6 +23,9 @@ parts:
   - caption: Deep reinforcement learning
     chapters:
       - file: dqn
+      - file: policy_gradients
+      - file: trust_regions
+      - file: continuous_control
   - caption: Planning by search
     chapters:
       - file: mcts

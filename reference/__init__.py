@@ -3,7 +3,20 @@
 The public API is the names below; everything else is an implementation detail.
 """
 
-from . import bandits, continuous, dqn, exploration, features, games, learning, mcts, replay, td
+from . import (
+    bandits,
+    continuous,
+    continuous_control,
+    dqn,
+    exploration,
+    features,
+    games,
+    learning,
+    mcts,
+    policy_gradient,
+    replay,
+    td,
+)
 
 # Each module's __all__ is part of the public API.
 from .bandits import *  # noqa: F403
@@ -17,6 +30,7 @@ from .bellman import (
 )
 from .builders import grid_world_mdp, random_sparse_mdp
 from .continuous import *  # noqa: F403
+from .continuous_control import *  # noqa: F403
 from .dqn import *  # noqa: F403
 from .exploration import *  # noqa: F403
 from .features import *  # noqa: F403
@@ -36,6 +50,7 @@ from .planning import (
     proper_policy,
     value_iteration,
 )
+from .policy_gradient import *  # noqa: F403
 from .replay import *  # noqa: F403
 from .td import *  # noqa: F403
 
@@ -61,5 +76,18 @@ __all__ = [
     "grid_world_mdp",
 ]
 
-for _module in (exploration, td, learning, bandits, continuous, features, dqn, replay, games, mcts):
+for _module in (
+    exploration,
+    td,
+    learning,
+    bandits,
+    continuous,
+    features,
+    dqn,
+    replay,
+    games,
+    mcts,
+    policy_gradient,
+    continuous_control,
+):
     __all__ += _module.__all__

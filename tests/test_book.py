@@ -72,6 +72,9 @@ ALGORITHMS = {
     "double_q": ["alg-double-q-learning"],
     "bandits": ["alg-ucb1"],
     "fitted_value_iteration": ["alg-fitted-value-iteration"],
+    "policy_gradients": ["alg-reinforce-baseline"],
+    "trust_regions": ["alg-trpo", "alg-ppo"],
+    "continuous_control": ["alg-ddpg-td3", "alg-sac"],
 }
 
 

@@ -197,6 +197,56 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
         {"iterative-evaluation-accuracy"},
         "> tol",
     ),
+    "bug_gae_across_truncation.py": (
+        "gae",
+        {"gae-limits", "gae-matches-reference"},
+        "after changing the later episodes",
+    ),
+    "bug_gae_truncation_as_termination.py": (
+        "gae",
+        {"gae-limits", "gae-matches-reference"},
+        "gae returned",
+    ),
+    "bug_ppo_clips_advantage.py": (
+        "ppo_clip_objective",
+        {"ppo-clip", "ppo-clip-objective-matches-reference"},
+        "ppo_clip_objective returned",
+    ),
+    "bug_ppo_max.py": (
+        "ppo_clip_objective",
+        {"ppo-clip", "ppo-clip-objective-matches-reference"},
+        "> r A",
+    ),
+    "bug_reinforce_baseline_added.py": (
+        "reinforce_loss",
+        {"unbiased-baseline", "reinforce-loss-matches-reference"},
+        "reinforce_loss returned",
+    ),
+    "bug_reward_to_go_across_episodes.py": (
+        "reward_to_go",
+        {"unbiased-baseline", "gae-limits", "reward-to-go-matches-reference"},
+        "within each episode",
+    ),
+    "bug_softmax_score_no_mean.py": (
+        "softmax_score",
+        {"unbiased-baseline", "softmax-score-matches-reference"},
+        "softmax_score returned",
+    ),
+    "bug_kl_reversed.py": (
+        "categorical_kl",
+        {"ppo-clip", "categorical-kl-matches-reference"},
+        "categorical_kl returned",
+    ),
+    "bug_tanh_without_jacobian.py": (
+        "tanh_gaussian_log_prob",
+        {"score-function-mean-zero", "tanh-gaussian-density", "tanh-gaussian-log-prob-matches-reference"},
+        "tanh_gaussian_log_prob returned",
+    ),
+    "bug_soft_value_without_alpha.py": (
+        "soft_value",
+        {"soft-value-matches-reference"},
+        "soft_value returned",
+    ),
     "bug_td_bootstraps_terminal.py": (
         "td_error",
         {"td-error-matches-reference"},
@@ -293,6 +343,7 @@ CORRECT = [
     "correct_notebook_jupyter.ipynb",
     "correct_td_and_bandits.py",
     "correct_learning.py",
+    "correct_policy_gradient.py",
 ]
 
 
@@ -306,7 +357,7 @@ def test_correct_alternatives_get_full_marks(name: str) -> None:
 
 
 def test_the_correct_submissions_cover_every_graded_function() -> None:
-    others = ("correct_td_and_bandits.py", "correct_learning.py")
+    others = ("correct_td_and_bandits.py", "correct_learning.py", "correct_policy_gradient.py")
     elsewhere = {n for name in others for n in defined_functions(SUBMISSIONS / name)}
     tabular = [n for n in GRADED if n not in elsewhere]
     for name in ("correct_vectorized.py", "correct_loops.py"):

@@ -1,8 +1,11 @@
 """Every registered theorem holds for the reference implementation, under Hypothesis.
 
-The examples come from the theorem's own strategy and the active profile (``ci`` by
-default, ``thorough`` with HYPOTHESIS_PROFILE=thorough); Hypothesis's seed is random, so
-each run tries new examples.
+The default run checks every theorem on its fixed seed once, in the book: each theorem's
+live cell runs it on the reference, and ``test_book.py`` asserts that every one printed
+"passed". Here the seed is fresh: ``test_theorem_holds_for_the_reference`` (marked
+``fresh_seeds``, outside the default run) draws new examples from the theorem's strategy
+and the active profile (``ci``, or ``thorough`` with HYPOTHESIS_PROFILE=thorough) on every
+run; ``make seeds`` runs it under many seeds and names the seed of any failure.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ THEOREMS = list(theory.all_theorems())
 BOOK = Path(__file__).resolve().parents[1] / "book"
 
 
+@pytest.mark.fresh_seeds
 @pytest.mark.parametrize("thm", THEOREMS, ids=[t.id for t in THEOREMS])
 def test_theorem_holds_for_the_reference(thm: theory.Theorem) -> None:
     theory.hypothesis_test(thm)()

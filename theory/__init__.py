@@ -12,6 +12,8 @@ from . import learning as _learning  # noqa: F401
 from . import bandits as _bandits  # noqa: F401
 from . import continuous as _continuous  # noqa: F401
 from . import deep_q as _deep_q  # noqa: F401
+from . import policy_gradient as _policy_gradient  # noqa: F401
+from . import continuous_control as _continuous_control  # noqa: F401
 from . import mcts as _mcts  # noqa: F401
 
 # isort: on

@@ -219,8 +219,9 @@ def check_softmax_limits(ex: dict[str, Any], impl: Any) -> None:
     # row by row, what one call per row gives.
     if ex["q"].ndim == 2 and ex["q"].shape[0] > 1:
         whole = np.asarray(call(impl, "softmax_probs", ex["q"].copy(), 1.0), dtype=float)
-        rows = np.array([np.asarray(call(impl, "softmax_probs", q.copy(), 1.0), dtype=float)
-                         for q in ex["q"]])
+        rows = np.array(
+            [np.asarray(call(impl, "softmax_probs", q.copy(), 1.0), dtype=float) for q in ex["q"]]
+        )
         if whole.shape != rows.shape or not np.allclose(whole, rows, rtol=1e-9, atol=1e-15):
             raise TheoremViolation(
                 f"softmax_probs of the batch q = {fmt(ex['q'])} is {fmt(whole)}, "

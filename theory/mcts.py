@@ -348,9 +348,9 @@ at least 5 of 8 independent searches, at a budget of $10$, else $40$, $160$ or $
 simulations per node of the tree. UCT is consistent: its failure probability vanishes as the budget grows
 (Kocsis and Szepesvari 2006, Theorem 6), but it can be exponentially slow on traps
 (Coquelin and Munos 2007): a single winning line four moves deep among losses, against a
-sure draw, is missed in 97% of searches at 40 simulations per node and 10% at 160. If one search at the largest budget misses
-with probability $p \le 0.01$, the check fails with probability at most
-$\binom84 p^4 < 10^{-6}$. The budgets are for gaps of at least 1 between distinct values.
+sure draw, is missed in 97% of searches at 40 simulations per node and 10% at 160. If one
+search at the largest budget misses with probability $p \le 0.01$, the check fails with
+probability at most $\binom84 p^4 < 10^{-6}$. The budgets are for gaps of at least 1 between distinct values.
 """,
     source=f"{KOCSIS}, Theorem 6; {NOTES}",
     uses=("uct_search", "best_action"),

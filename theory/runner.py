@@ -9,8 +9,10 @@ failures take long to shrink, makes its theorems fail in bounded time instead of
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import math
 import os
+import re
 import signal
 import threading
 import time
@@ -402,8 +404,26 @@ def load_project_modules() -> None:
 
     for package in (reference, theory):
         for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
-            importlib.import_module(info.name)
+            if not _needs_jax(info.name):
+                importlib.import_module(info.name)
     _PROJECT_LOADED = True
+
+
+_JAX_IMPORT = re.compile(r"^(?:import jax\b|from jax\b)", re.MULTILINE)
+
+
+def _needs_jax(module: str) -> bool:
+    """Whether ``module``'s source imports jax at its top level: the deep chapters' modules.
+
+    They are left out of :func:`load_project_modules`. No theorem check imports them, jax
+    takes seconds to import (a cost every ``rlref check``, grader and book kernel would
+    pay), and the deep extra need not be installed.
+    """
+    spec = importlib.util.find_spec(module)
+    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+        return False
+    with open(spec.origin, encoding="utf-8") as f:
+        return _JAX_IMPORT.search(f.read()) is not None
 
 
 def _describe(err: BaseException) -> str:

@@ -353,6 +353,29 @@ _SOURCE_FILE = {
     "softmax_probs": "exploration.py",
     "sample_average_update": "bandits.py",
     "constant_step_update": "bandits.py",
+    **dict.fromkeys(
+        [
+            "softmax_policy",
+            "softmax_score",
+            "reward_to_go",
+            "reinforce_loss",
+            "gae",
+            "ppo_clip_objective",
+            "categorical_kl",
+        ],
+        "policy_gradient.py",
+    ),
+    **dict.fromkeys(
+        [
+            "gaussian_log_prob",
+            "gaussian_score",
+            "tanh_gaussian_log_prob",
+            "gaussian_kl",
+            "gaussian_entropy",
+            "soft_value",
+        ],
+        "continuous_control.py",
+    ),
     **dict.fromkeys(LEARNING_LOOPS, "learning.py"),
 }
 
@@ -520,6 +543,211 @@ def _array_rows() -> list[GradedFunction]:
             st.fixed_dictionaries(
                 {"q_n": _reals, "r_n": _reals, "alpha": st.floats(0.0, 1.0, exclude_min=True)}
             ),
+        ),
+    ]
+
+
+# ---------------------------------------------------------------------------- policy gradients
+@st.composite
+def _logits(draw: Any) -> np.ndarray:
+    shape = (draw(st.integers(1, 4)), draw(st.integers(1, 4)))
+    arr: np.ndarray = draw(hnp.arrays(np.float64, shape, elements=_reals))
+    return arr
+
+
+@st.composite
+def _score_args(draw: Any) -> dict[str, Any]:
+    theta = draw(_logits())
+    S, A = theta.shape
+    return {"theta": theta, "s": draw(st.integers(0, S - 1)), "a": draw(st.integers(0, A - 1))}
+
+
+@st.composite
+def _episode_steps(draw: Any, T: int) -> tuple[np.ndarray, np.ndarray]:
+    """terminated and episode_end flags for T steps: an end is a termination or a truncation."""
+    end = draw(hnp.arrays(np.bool_, (T,)))
+    terminated = end & draw(hnp.arrays(np.bool_, (T,)))
+    return terminated, end
+
+
+@st.composite
+def _reward_to_go_args(draw: Any) -> dict[str, Any]:
+    T = draw(st.integers(1, 8))
+    _, end = draw(_episode_steps(T))
+    return {
+        "rewards": draw(hnp.arrays(np.float64, (T,), elements=_reals)),
+        "gamma": draw(_discounts),
+        "episode_end": end,
+    }
+
+
+@st.composite
+def _reinforce_args(draw: Any) -> dict[str, Any]:
+    T = draw(st.integers(1, 8))
+    ex = {
+        "log_probs": draw(hnp.arrays(np.float64, (T,), elements=st.floats(-10.0, 0.0, width=32))),
+        "returns": draw(hnp.arrays(np.float64, (T,), elements=_reals)),
+    }
+    if draw(st.booleans()):
+        ex["baseline"] = draw(hnp.arrays(np.float64, (T,), elements=_reals))
+    return ex
+
+
+@st.composite
+def _gae_args(draw: Any) -> dict[str, Any]:
+    T = draw(st.integers(1, 8))
+    terminated, end = draw(_episode_steps(T))
+    return {
+        "rewards": draw(hnp.arrays(np.float64, (T,), elements=_reals)),
+        "values": draw(hnp.arrays(np.float64, (T,), elements=_reals)),
+        "next_values": draw(hnp.arrays(np.float64, (T,), elements=_reals)),
+        "terminated": terminated,
+        "episode_end": end,
+        "gamma": draw(_discounts),
+        "lam": draw(st.one_of(st.sampled_from([0.0, 1.0]), st.floats(0.0, 1.0))),
+    }
+
+
+@st.composite
+def _ppo_args(draw: Any) -> dict[str, Any]:
+    n = draw(st.integers(1, 8))
+    return {
+        "ratio": draw(hnp.arrays(np.float64, (n,), elements=st.floats(0.0, 3.0))),
+        "advantages": draw(hnp.arrays(np.float64, (n,), elements=_reals)),
+        "epsilon": draw(st.one_of(st.just(0.2), st.floats(0.0, 0.9))),
+    }
+
+
+@st.composite
+def _kl_args(draw: Any) -> dict[str, Any]:
+    p = draw(_logits())
+    return {"p_logits": p, "q_logits": draw(hnp.arrays(np.float64, p.shape, elements=_reals))}
+
+
+def _policy_gradient_rows() -> list[GradedFunction]:
+    """The graded functions of policy-gradient methods: the softmax policy and its score,
+    returns, the REINFORCE loss, GAE, PPO's clipped objective and the categorical KL."""
+    return [
+        _array_row(
+            "softmax_policy",
+            "pi, an (S, A) array whose rows are distributions",
+            r"`softmax_policy(theta)` equals $\pi(a \mid s) = e^{\theta_{sa}} / \sum_b e^{\theta_{sb}}$.",
+            _logits().map(lambda theta: {"theta": theta}),
+        ),
+        _array_row(
+            "softmax_score",
+            "grad_theta log pi(a|s), an (S, A) array",
+            r"`softmax_score(theta, s, a)` is zero outside row $s$, and row $s$ is "
+            r"$e_a - \pi(\cdot \mid s)$.",
+            _score_args(),
+        ),
+        _array_row(
+            "reward_to_go",
+            "G_t for every step, an array like rewards",
+            r"`reward_to_go` equals $G_t = r_t + \gamma G_{t+1}$ within an episode, with "
+            r"$G_t = r_t$ at every episode end.",
+            _reward_to_go_args(),
+        ),
+        _array_row(
+            "reinforce_loss",
+            "the loss, a number",
+            r"`reinforce_loss` equals $-\frac1T \sum_t \log \pi(a_t \mid s_t) (G_t - b_t)$ "
+            r"($b = 0$ when no baseline is given).",
+            _reinforce_args(),
+        ),
+        _array_row(
+            "gae",
+            "the advantages A_t, an array like rewards",
+            r"`gae` equals $A_t = \delta_t + \gamma\lambda(1 - \text{end}_t) A_{t+1}$ with "
+            r"$\delta_t = r_t + \gamma (1 - \text{terminated}_t) V(s_{t+1}) - V(s_t)$.",
+            _gae_args(),
+        ),
+        _array_row(
+            "ppo_clip_objective",
+            "min(r A, clip(r, 1 - eps, 1 + eps) A) per sample, an array like ratio",
+            r"`ppo_clip_objective` equals $\min(rA, \operatorname{clip}(r, 1-\epsilon, 1+\epsilon) A)$ "
+            r"elementwise.",
+            _ppo_args(),
+        ),
+        _array_row(
+            "categorical_kl",
+            "KL(p || q) over the last axis, an array of shape p_logits.shape[:-1]",
+            r"`categorical_kl` equals $\sum_a p(a) (\log p(a) - \log q(a))$ for "
+            r"$p, q$ the softmax of the logits.",
+            _kl_args(),
+        ),
+    ]
+
+
+# ---------------------------------------------------------------------------- continuous control
+_log_stds = st.floats(-3.0, 2.0, width=32)
+
+
+@st.composite
+def _gaussian_args(draw: Any, point: str | None = "x", bound: float = 10.0) -> dict[str, Any]:
+    shape = draw(st.sampled_from([(1,), (3,), (2, 2), (3, 1)]))
+    ex: dict[str, Any] = {}
+    if point:
+        ex[point] = draw(hnp.arrays(np.float64, shape, elements=st.floats(-bound, bound, width=32)))
+    ex["mean"] = draw(hnp.arrays(np.float64, shape, elements=_reals))
+    ex["log_std"] = draw(hnp.arrays(np.float64, shape, elements=_log_stds))
+    return ex
+
+
+@st.composite
+def _gaussian_kl_args(draw: Any) -> dict[str, Any]:
+    p = draw(_gaussian_args(point=None))
+    shape = p["mean"].shape
+    return {
+        "mean_p": p["mean"],
+        "log_std_p": p["log_std"],
+        "mean_q": draw(hnp.arrays(np.float64, shape, elements=_reals)),
+        "log_std_q": draw(hnp.arrays(np.float64, shape, elements=_log_stds)),
+    }
+
+
+def _continuous_control_rows() -> list[GradedFunction]:
+    """The graded functions of continuous control: Gaussian and squashed-Gaussian policies,
+    the Gaussian KL and entropy, and the soft maximum."""
+    return [
+        _array_row(
+            "gaussian_log_prob",
+            "log N(x; mean, diag exp(log_std)^2) summed over the last axis",
+            r"`gaussian_log_prob` equals $\sum_i -\frac{(x_i - \mu_i)^2}{2\sigma_i^2} - \log\sigma_i "
+            r"- \frac12\log 2\pi$ over the last axis.",
+            _gaussian_args(),
+        ),
+        _array_row(
+            "gaussian_score",
+            "(d/d mean, d/d log_std) of the log-density, two arrays like x",
+            r"`gaussian_score` returns $(z/\sigma, z^2 - 1)$ with $z = (x - \mu)/\sigma$, per coordinate.",
+            _gaussian_args(),
+        ),
+        _array_row(
+            "tanh_gaussian_log_prob",
+            "log pi(tanh(u)) summed over the last axis",
+            r"`tanh_gaussian_log_prob(u, mean, log_std)` equals the Gaussian log-density of $u$ minus "
+            r"$\sum_i \log(1 - \tanh^2 u_i)$, computed stably.",
+            _gaussian_args(point="u", bound=20.0),
+        ),
+        _array_row(
+            "gaussian_kl",
+            "KL(p || q) summed over the last axis",
+            r"`gaussian_kl` equals $\sum_i \log\frac{\sigma_{q,i}}{\sigma_{p,i}} + "
+            r"\frac{\sigma_{p,i}^2 + (\mu_{p,i} - \mu_{q,i})^2}{2\sigma_{q,i}^2} - \frac12$.",
+            _gaussian_kl_args(),
+        ),
+        _array_row(
+            "gaussian_entropy",
+            "the entropy, summed over the last axis",
+            r"`gaussian_entropy(log_std)` equals $\sum_i \log\sigma_i + \frac12(1 + \log 2\pi)$.",
+            _gaussian_args(point=None).map(lambda ex: {"log_std": ex["log_std"]}),
+        ),
+        _array_row(
+            "soft_value",
+            "alpha logsumexp(q / alpha) over the last axis",
+            r"`soft_value(q, alpha)` equals $\alpha \log \sum_a e^{q(a)/\alpha}$ over the last axis.",
+            st.fixed_dictionaries({"q": _logits(), "alpha": st.one_of(st.just(1.0), st.floats(0.01, 100.0))}),
         ),
     ]
 
@@ -845,6 +1073,8 @@ GRADED: dict[str, GradedFunction] = {
         ),
         *_array_rows(),
         *_learning_rows(),
+        *_policy_gradient_rows(),
+        *_continuous_control_rows(),
     ]
 }
 
@@ -952,6 +1182,56 @@ HINTS.update(
         "episode (from 0 when it terminated); average the returns of each state.",
         "td-one-is-monte-carlo": "TD(lambda) decays the traces by gamma lambda before adding the current "
         "state's 1; with lambda = 1 and offline updates it is every-visit Monte Carlo.",
+    }
+)
+HINTS.update(
+    {
+        "unbiased-baseline": "The score of a softmax policy is e_a - pi(.|s) in row s (zero elsewhere), "
+        "so its mean under pi is 0; the REINFORCE loss is -mean(log_probs * (returns - baseline)); "
+        "the reward-to-go restarts after every episode end.",
+        "reward_to_go:gae-limits": "G_t = r_t + gamma G_{t+1} within an episode, and G_t = r_t at the last "
+        "step of each episode (episode_end[t] True): no return runs on into the next episode.",
+        "gae-limits": "delta_t = r_t + gamma (1 - terminated_t) next_values_t - values_t; A_t = delta_t + "
+        "gamma lam (1 - episode_end_t) A_{t+1}: a truncated step still bootstraps from next_values_t, and "
+        "no advantage flows back across an episode end.",
+        "ppo-clip": "Clip the ratio r, not the advantage, and take the min of r A and "
+        "clip(r, 1 - eps, 1 + eps) A: a pessimistic bound. KL(p || q) is weighted by "
+        "p = softmax(p_logits), from log-softmax values.",
+        "softmax-policy-matches-reference": "exp(theta) normalized over each row (the actions); subtract the "
+        "row's max first so that large logits do not overflow.",
+        "softmax-score-matches-reference": "grad_theta log pi(a|s) is zero outside row s, and row s is "
+        "onehot(a) - pi(.|s).",
+        "reward-to-go-matches-reference": "Work backward: G_t = r_t + gamma G_{t+1}, restarting from "
+        "G_t = r_t at every episode end.",
+        "reinforce-loss-matches-reference": "The loss is -mean(log_probs * (returns - baseline)), with "
+        "baseline 0 when it is None.",
+        "gae-matches-reference": "Work backward from the last step: the bootstrap is cut at terminations "
+        "only, the recursion at every episode end.",
+        "ppo-clip-objective-matches-reference": "min(ratio * A, clip(ratio, 1 - epsilon, 1 + epsilon) * A) "
+        "elementwise.",
+        "categorical-kl-matches-reference": "sum over the last axis of p (log p - log q), with log p and "
+        "log q the log-softmax of the logits (scipy.special.log_softmax).",
+    }
+)
+HINTS.update(
+    {
+        "score-function-mean-zero": "d/d mean of log N(x; mean, sigma^2) is (x - mean) / sigma^2 and d/d "
+        "log_std is z^2 - 1; the squashed Gaussian's log-density is the Gaussian's of u minus "
+        "sum log(1 - tanh(u)^2), a term free of the parameters.",
+        "tanh-gaussian-density": "Subtract sum_i log(1 - tanh(u_i)^2), computed as 2 (log 2 - u - "
+        "softplus(-2 u)) so that it stays finite for large |u| (1 - tanh(u)^2 rounds to 0 there).",
+        "gaussian-kl": "KL(p || q) = sum_i log(sigma_q / sigma_p) + (sigma_p^2 + (mu_p - mu_q)^2) / "
+        "(2 sigma_q^2) - 1/2; the entropy is sum_i log sigma_i + (1 + log 2 pi) / 2.",
+        "gaussian-log-prob-matches-reference": "Sum over the last axis of -z^2 / 2 - log_std - "
+        "log(2 pi) / 2, z = (x - mean) / exp(log_std).",
+        "gaussian-score-matches-reference": "Return the pair (z / sigma, z^2 - 1), z = (x - mean) / sigma.",
+        "tanh-gaussian-log-prob-matches-reference": "The Gaussian log-density of u minus "
+        "sum log(1 - tanh(u)^2), the log-determinant of the Jacobian of tanh.",
+        "gaussian-kl-matches-reference": "Sum over the last axis: log(sigma_q / sigma_p) + (sigma_p^2 + "
+        "(mu_p - mu_q)^2) / (2 sigma_q^2) - 1/2.",
+        "gaussian-entropy-matches-reference": "Sum over the last axis of log_std + (1 + log 2 pi) / 2.",
+        "soft-value-matches-reference": "alpha * logsumexp(q / alpha) over the last axis: the factor alpha "
+        "in front keeps the units of q.",
     }
 )
 for _name in LEARNING_LOOPS:
