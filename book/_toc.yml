@@ -25,6 +25,7 @@ parts:
       - file: dqn
       - file: policy_gradients
       - file: trust_regions
+      - file: pg_agents
       - file: continuous_control
   - caption: Planning by search
     chapters:

@@ -74,6 +74,7 @@ ALGORITHMS = {
     "fitted_value_iteration": ["alg-fitted-value-iteration"],
     "policy_gradients": ["alg-reinforce-baseline"],
     "trust_regions": ["alg-trpo", "alg-ppo"],
+    "pg_agents": ["alg-reinforce-agent", "alg-a2c", "alg-ppo-agent", "alg-trpo-agent"],
     "continuous_control": ["alg-ddpg-td3", "alg-sac"],
 }
 

@@ -96,18 +96,36 @@ def site(built: Path) -> Iterator[str]:
 Found = dict[str, dict[str, list[str]]]
 
 
-def read(browser: Any, base: str, names: list[str], width: str) -> tuple[Found, list[str]]:
-    """What browser_checks.js finds on each page, and every request that left the server."""
-    w, h = WIDTHS[width]
+TWO_FRAMES = "() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))"
+
+
+def read(
+    browser: Any, base: str, names: list[str], widths: tuple[str, ...] = tuple(WIDTHS)
+) -> tuple[dict[str, Found], list[str]]:
+    """What browser_checks.js finds on each page at each width, and every request that left
+    the server. Each page is loaded and typeset once, at the first width, then resized to
+    the others (MathJax's SVG does not depend on the width; the layout is redone)."""
+    w, h = WIDTHS[widths[0]]
     page = browser.new_page(viewport={"width": w, "height": h})
     remote: list[str] = []
     page.on("request", lambda r: None if r.url.startswith((base, "data:", "blob:")) else remote.append(r.url))
-    found = {}
+    found: dict[str, Found] = {width: {} for width in widths}
     try:
         for name in names:
             page.goto(f"{base}{name}.html", wait_until="load")
             page.evaluate("() => window.MathJax ? MathJax.startup.promise : null")
-            found[name] = page.evaluate(CHECKS)
+            for i, width in enumerate(widths):
+                if i:
+                    w, h = WIDTHS[width]
+                    page.set_viewport_size({"width": w, "height": h})
+                    # two animation frames: the resize's layout has been done
+                    page.evaluate(
+                        "() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))"
+                    )
+                found[width][name] = page.evaluate(CHECKS)
+            if len(widths) > 1:
+                w, h = WIDTHS[widths[0]]
+                page.set_viewport_size({"width": w, "height": h})
     finally:
         page.close()
     return found, remote
@@ -128,12 +146,12 @@ def problems_of(found: Found, width: str) -> list[str]:
 
 
 @pytest.mark.book
-@pytest.mark.parametrize("width", list(WIDTHS))
-def test_every_page_reads_well(browser: Any, site: str, width: str) -> None:
-    found, remote = read(browser, site, pages(), width)
-    assert set(found) == set(pages())
-    problems = problems_of(found, width)
-    problems += [f"a request to {url} ({width})" for url in remote]
+def test_every_page_reads_well(browser: Any, site: str) -> None:
+    found, remote = read(browser, site, pages())
+    problems = [f"a request to {url}" for url in remote]
+    for width, at_width in found.items():
+        assert set(at_width) == set(pages())
+        problems += problems_of(at_width, width)
     assert not problems, "\n".join(problems)
 
 
@@ -185,10 +203,12 @@ def _in_view(locator: Any) -> bool:
 
 # ---------------------------------------------------------------- the checks can fail
 _BAD_PAGE = r"""<!doctype html><html><head><meta name="viewport" content="width=device-width">
-<style>article { width: 300px; }</style></head><body><main><article class="bd-article">
+<style>article { width: 300px; } @media (max-width: 500px) { .narrow { width: 600px; } }</style>
+</head><body><main><article class="bd-article">
 <p>An inline formula <span class="math notranslate nohighlight">\(x^2\)</span> left untypeset.</p>
 <p>Raw display math in text: $$ \frac{a}{b} $$</p>
 <div style="width: 600px">a block wider than the column</div>
+<div class="narrow">a block wider than the column on a phone only</div>
 <div style="overflow-x: auto"><div style="width: 600px">a wide block that scrolls</div></div>
 <img src="plot.png">
 <figure><img src="captioned.png"><figcaption>Figure 1: a caption</figcaption></figure>
@@ -201,9 +221,13 @@ def test_the_checks_see_what_they_look_for(browser: Any, tmp_path: Path) -> None
     (tmp_path / "bad.html").write_text(_BAD_PAGE)
     server, base = serve(tmp_path)
     try:
-        found, remote = read(browser, base, ["bad"], "desktop")
+        by_width, remote = read(browser, base, ["bad"])
     finally:
         server.shutdown()
+    # The page is read at the desktop width, then resized: the layout of each width is seen.
+    on_phone = [o for o in by_width["phone"]["bad"]["overflow"] if "on a phone only" in o]
+    assert on_phone and not [o for o in by_width["desktop"]["bad"]["overflow"] if "on a phone only" in o]
+    found = by_width["desktop"]
     result = found["bad"]
     assert [o for o in result["overflow"] if "wider than the column" in o] and not [
         o for o in result["overflow"] if "scrolls" in o

@@ -287,11 +287,32 @@ def overlay(module: ModuleType, function: str) -> SimpleNamespace:
     return SimpleNamespace(**names)
 
 
-@pytest.mark.parametrize("name", sorted(BUGS))
-def test_each_bug_is_caught_with_a_small_counterexample(name: str) -> None:
+#: The bugs also graded with shrinking, to show that the report's counterexample is small:
+#: one bug of each graded function of an MDP (shrinking an MDP is where smallness is at
+#: stake), and the bugs whose report text names a shrunk input. Shrinking costs about 2.5x
+#: the grading itself, so the other bugs are graded without it: the first failing example
+#: shows what fails as well, and replays as well.
+SHRUNK = {
+    "bug_max_wrong_axis.py",  # bellman_optimality_backup
+    "bug_stochastic_policy_ignored.py",  # bellman_expectation_backup
+    "bug_pins_last_state.py",  # policy_evaluation; its text names the shrunk MDP's values
+    "bug_off_by_one_sweeps.py",  # iterative_policy_evaluation
+    "bug_iterations_from_zero.py",  # value_iteration
+    "bug_greedy_float_policy.py",  # greedy_policy
+    "bug_q_wrong_state_index.py",  # q_from_v
+    "bug_pi_mutates_policy0.py",  # policy_iteration
+    "bug_lp_maximizes.py",  # linear_programming
+    "bug_gae_across_truncation.py",  # the texts of these three name a shrunk input
+    "bug_ppo_max.py",
+    "bug_epsilon_greedy_first_max.py",
+}
+
+
+def graded_bug(name: str, shrink: bool) -> tuple[str, GradeReport, str]:
+    """Grade the bug ``name``; assert what fails and how the report says it."""
     function, must_fail, shown = BUGS[name]
     may_fail = MAY_ALSO_FAIL.get(name, set())
-    report = run(name, checks=must_fail | may_fail)
+    report = run(name, checks=must_fail | may_fail, shrink=shrink)
     failed = {o.check_id for o in report.of(function) if not o.passed}
     assert must_fail <= failed <= must_fail | may_fail, (
         f"{name}: expected {sorted(must_fail)} to fail (perhaps {sorted(may_fail)} too), "
@@ -299,30 +320,33 @@ def test_each_bug_is_caught_with_a_small_counterexample(name: str) -> None:
     )
     text = render_text(report)
     passed = len(must_fail | may_fail) - len(failed)
-    assert f"FAIL  {function}  {passed}/{len(must_fail | may_fail)}" in text and shown in text
-    module = load(SUBMISSIONS / name)  # the buggy (not hostile) files are safe to import here
+    assert f"FAIL  {function}  {passed}/{len(must_fail | may_fail)}" in text
+    if shrink or name not in SHRUNK:
+        assert shown in text
     for o in [o for o in report.of(function) if not o.passed]:
         assert o.message and o.hint
         # The statement of the broken theorem is in the report, next to its id.
         assert f"FAIL {function}: {o.check_id} ({o.title})" in text
-        # The counterexample is Python that rebuilds the input, and the input is small.
-        ns: dict[str, Any] = {}
-        exec(o.counterexample, ns)
-        example = {
-            k: v for k, v in ns.items() if not k.startswith("__") and k not in ("np", "scipy", "TabularMDP")
-        }
-        mdps = [v for v in example.values() if isinstance(v, ref.TabularMDP)]
-        # A hang is not shrunk (each try costs a time limit, and two end the check), so its
-        # counterexample is the first input that hung, whatever its size.
-        # Shrinking makes it smaller than the largest MDP the strategies draw (6 states), but
-        # where it stops depends on the examples drawn, which change with the constants in the
-        # project's source (Hypothesis mixes them into its draws): a bound of 3 states held
-        # until an unrelated module changed, and policy-improvement then stopped at 5.
-        if name not in HANGS:
-            assert all(m.n_states <= 5 and m.n_actions <= 3 for m in mdps), o.counterexample
-        # Pasted back, it reproduces the failure: the theorem's check, run here on the
-        # student's function, raises (a violation, or the student's own error). Not for a
-        # function that hangs, nor for a mutation, which only the sandbox's copies reveal.
+    return function, report, text
+
+
+def counterexample(o: Any) -> dict[str, Any]:
+    """The input a failed check's counterexample (Python source) rebuilds."""
+    ns: dict[str, Any] = {}
+    exec(o.counterexample, ns)
+    return {k: v for k, v in ns.items() if not k.startswith("__") and k not in ("np", "scipy", "TabularMDP")}
+
+
+@pytest.mark.parametrize("name", sorted(BUGS))
+def test_each_bug_is_caught(name: str) -> None:
+    function, report, _ = graded_bug(name, shrink=False)
+    module = load(SUBMISSIONS / name)  # the buggy (not hostile) files are safe to import here
+    for o in [o for o in report.of(function) if not o.passed]:
+        # The counterexample is Python that rebuilds the input; pasted back, it reproduces the
+        # failure: the theorem's check, run here on the student's function, raises (a
+        # violation, or the student's own error). Not for a function that hangs, nor for a
+        # mutation, which only the sandbox's copies reveal.
+        example = counterexample(o)
         if (
             o.check_id in theory.ids()
             and "timed out" not in o.message
@@ -330,6 +354,34 @@ def test_each_bug_is_caught_with_a_small_counterexample(name: str) -> None:
         ):
             with pytest.raises(Exception):  # noqa: B017
                 theory.get(o.check_id).check(example, overlay(module, function))
+
+
+@pytest.mark.parametrize("name", sorted(SHRUNK))
+def test_the_counterexample_of_a_bug_is_small(name: str) -> None:
+    function, report, _ = graded_bug(name, shrink=True)
+    for o in [o for o in report.of(function) if not o.passed]:
+        mdps = [v for v in counterexample(o).values() if isinstance(v, ref.TabularMDP)]
+        # Shrinking makes it smaller than the largest MDP the strategies draw (6 states), but
+        # where it stops depends on the examples drawn, which change with the constants in the
+        # project's source (Hypothesis mixes them into its draws): a bound of 3 states held
+        # until an unrelated module changed, and policy-improvement then stopped at 5.
+        assert all(m.n_states <= 5 and m.n_actions <= 3 for m in mdps), o.counterexample
+
+
+def test_every_shrunk_bug_is_a_bug_and_each_function_of_an_mdp_has_one() -> None:
+    assert SHRUNK <= set(BUGS)
+    of_mdps = {
+        "bellman_optimality_backup",
+        "bellman_expectation_backup",
+        "policy_evaluation",
+        "iterative_policy_evaluation",
+        "value_iteration",
+        "greedy_policy",
+        "q_from_v",
+        "policy_iteration",
+        "linear_programming",
+    }
+    assert of_mdps <= {BUGS[name][0] for name in SHRUNK}
 
 
 # ---------------------------------------------------------------- correct alternatives

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, find, given, settings
+from hypothesis import HealthCheck, Phase, find, given, settings
 from hypothesis import strategies as st
 
 import reference as ref
@@ -25,11 +25,20 @@ from reference import TabularMDP
 from theory import strategies as sts
 
 #: ``find`` is deterministic with these settings, so each search finds the same MDP every run.
-FIND = settings(derandomize=True, database=None, max_examples=2000, suppress_health_check=list(HealthCheck))
+# Existence only: the first example found is enough, so no shrinking (it cost most of the time).
+FIND = settings(
+    derandomize=True,
+    database=None,
+    max_examples=2000,
+    suppress_health_check=list(HealthCheck),
+    phases=[Phase.explicit, Phase.generate],
+)
 
 
-def _find(condition: Callable[[TabularMDP], bool], **kwargs: Any) -> TabularMDP:
-    return find(sts.episodic_mdps(**kwargs), condition, settings=FIND)
+def _find(condition: Callable[[TabularMDP], bool], smallest: bool = False, **kwargs: Any) -> TabularMDP:
+    """An MDP of the strategy meeting ``condition`` (the smallest Hypothesis finds, if asked)."""
+    chosen = settings(FIND, phases=list(Phase)) if smallest else FIND
+    return find(sts.episodic_mdps(**kwargs), condition, settings=chosen)
 
 
 def _has_nonterminal(mdp: TabularMDP) -> bool:
@@ -42,7 +51,7 @@ def test_the_last_state_need_not_be_terminal() -> None:
 
 
 def test_a_terminal_state_can_come_first() -> None:
-    mdp = _find(lambda m: bool(m.absorbing_states()[0]) and _has_nonterminal(m))
+    mdp = _find(lambda m: bool(m.absorbing_states()[0]) and _has_nonterminal(m), smallest=True)
     absorbing = mdp.absorbing_states()
     assert absorbing[0] and not absorbing.all()
     # The smallest such MDP is the one of the "pin the last state" bug: 1 -> 0, V = [0, R(1)].

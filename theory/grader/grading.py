@@ -275,7 +275,7 @@ def _not_run(graded: GradedFunction, thm: Theorem, message: str, hint: str) -> C
 
 
 def _run_check(
-    session: _Session, graded: GradedFunction, thm: Theorem, examples: int, seed: int
+    session: _Session, graded: GradedFunction, thm: Theorem, examples: int, seed: int, shrink: bool = True
 ) -> CheckOutcome:
     proxy = _Proxy(session, graded)
 
@@ -307,7 +307,7 @@ def _run_check(
         )
 
     try:
-        result = run_theorem(wrapped, proxy, max_examples=examples, seed_value=seed)
+        result = run_theorem(wrapped, proxy, max_examples=examples, seed_value=seed, shrink=shrink)
     except SandboxAbort as abort:
         if not abort.show_example:
             write = f"Write {graded.name}: replace the raise NotImplementedError of the starter by its body."
@@ -338,6 +338,7 @@ def grade(
     deadline: float = DEADLINE,
     load_limit: float = LOAD_LIMIT,
     isolation_plan: Isolation | None = None,
+    shrink: bool = True,
 ) -> GradeReport:
     """Grade the submission ``source`` (Python source text, or a :class:`Submission`).
 
@@ -352,7 +353,8 @@ def grade(
     seconds of wall-clock time per call, ``load_limit`` seconds to load (every restart
     after a timeout or a crash loads it again) and ``memory_mb`` MB of address space. The
     whole grading ends within about ``deadline`` seconds: the checks not reached by then
-    fail, saying so.
+    fail, saying so. With ``shrink=False`` a failed check reports its first failing example
+    unshrunk (faster, for callers that only need to know what fails).
     """
     if isinstance(source, str):
         source = Submission(filename, "py", [source])
@@ -411,7 +413,7 @@ def grade(
                     outcomes.append(_not_run(graded, thm, message, "Implement it yourself."))
                 else:
                     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-                        outcomes.append(_run_check(session, graded, thm, examples, seed))
+                        outcomes.append(_run_check(session, graded, thm, examples, seed, shrink))
     # Known once the last worker and its processes are gone.
     if sandbox.printed:
         notes.append("the submission wrote to stdout or stderr; printed output is ignored")
