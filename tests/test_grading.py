@@ -533,6 +533,20 @@ def test_cli_starter_then_grade_an_untouched_template(
     assert results["score"] == 0 and len(results["tests"]) == 4
 
 
+def test_no_shrink_reports_the_first_failing_example(capsys: pytest.CaptureFixture[str]) -> None:
+    """`rlref grade --no-shrink` fails the same checks, each with an input that fails (not
+    the smallest): here the report of the shrunk run is shorter."""
+    sub = str(SUBMISSIONS / "bug_missing_discount.py")
+    args = ["grade", sub, "--only", "bellman_optimality_backup", "--examples", "10"]
+    assert main([*args, "--no-shrink"]) == 0
+    unshrunk = capsys.readouterr().out
+    assert main(args) == 0
+    shrunk = capsys.readouterr().out
+    fails = [line for line in shrunk.splitlines() if line.startswith("FAIL bellman_optimality_backup: ")]
+    assert fails and fails == [line for line in unshrunk.splitlines() if line.startswith("FAIL bell")]
+    assert len(shrunk) < len(unshrunk)
+
+
 def test_cli_usage_errors_exit_non_zero(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["grade", str(tmp_path / "missing.py")]) == 2
     sub = SUBMISSIONS / "correct_vectorized.py"

@@ -62,7 +62,7 @@ def run_grade(
     results = tmp_path / "results" / "results.json"
     results.parent.mkdir(exist_ok=True)
     done = subprocess.run(
-        [str(RLREF), "grade", str(sub), "--json", str(results), "--examples", "3", *args],
+        [str(RLREF), "grade", str(sub), "--json", str(results), "--examples", "3", "--no-shrink", *args],
         cwd=tmp_path,
         capture_output=True,
         text=True,

@@ -91,7 +91,7 @@ def test_files_written_by_a_submission_do_not_survive(tmp_path: Path) -> None:
     rlref = Path(sys.executable).with_name("rlref")
     cmd = [str(rlref), "grade", str(SUBMISSIONS / "hostile_writes_files.py"), "--json", str(out)]
     done = subprocess.run(
-        cmd + ["--only", "policy_evaluation", "--examples", "3"],
+        cmd + ["--only", "policy_evaluation", "--examples", "3", "--no-shrink"],
         cwd=tmp_path,
         capture_output=True,
         text=True,
@@ -116,6 +116,7 @@ def test_fake_json_on_stdout_does_not_reach_the_report_or_results(tmp_path: Path
             str(out),
             "--examples",
             "3",
+            "--no-shrink",
         ]
         + ["--only", "q_from_v"],
         cwd=tmp_path,

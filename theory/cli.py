@@ -179,6 +179,7 @@ def _grade(args: argparse.Namespace) -> int:
             memory_mb=args.memory_limit,
             deadline=args.deadline,
             load_limit=args.load_limit,
+            shrink=not args.no_shrink,
         )
     except Exception as exc:  # noqa: BLE001 - a grader bug still ends in a results file
         reason = f"internal error in the grader: {type(exc).__name__}: {exc}"
@@ -254,6 +255,12 @@ def build_parser() -> argparse.ArgumentParser:
     grade.add_argument("--seed", type=int, default=0, help="Hypothesis seed (default 0)")
     grade.add_argument(
         "--examples", type=int, default=None, metavar="N", help="examples per check (default 30)"
+    )
+    grade.add_argument(
+        "--no-shrink",
+        action="store_true",
+        help="report each failed check's first failing example, unshrunk (faster; the counterexamples "
+        "are larger)",
     )
     grade.add_argument(
         "--time-limit", type=float, default=2.0, metavar="S", help="wall-clock seconds per call (default 2)"
