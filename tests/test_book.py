@@ -197,3 +197,27 @@ def test_box_matching_is_exact() -> None:
 def test_no_page_is_a_placeholder() -> None:
     for page in BOOK.glob("*.md"):
         assert "PLACEHOLDER" not in page.read_text(), f"{page.name} is a placeholder"
+
+
+_JUDGED_BY = re.compile(
+    r'<p class="rlref-judged-by"><code[^>]*><span class="pre">(\w+)</span></code> is judged by (.*?)</p>',
+    re.S,
+)
+
+
+@pytest.mark.book
+def test_each_listing_of_a_judged_function_links_the_theorems_that_judge_it(built: Path) -> None:
+    """Under a listing of ``reference.<name>`` from the module that defines it, a line links
+    every theorem that judges it, in registry order; a namesake listed from another module
+    (the jax.numpy twins of the agents' chapter) gets no such line."""
+    lines = 0
+    for page in sorted(built.glob("*.html")):
+        for name, refs in _JUDGED_BY.findall(page.read_text()):
+            want = [t.id for t in theory.all_theorems() if name in t.uses]
+            got = re.findall(r'href="[^"#]*#([a-z0-9-]+)"', refs)
+            assert want and got == want, f"{page.name}: {name} is judged by {want}, the line links {got}"
+            lines += 1
+    assert lines >= 40, lines
+    agents = (built / "pg_agents.html").read_text()
+    assert '<span class="nf">reward_to_go</span>' in agents  # the jax twin is listed there
+    assert not [name for name, _ in _JUDGED_BY.findall(agents) if name in {"reward_to_go", "gae"}]

@@ -90,7 +90,16 @@ class ReferenceListing(LiteralInclude):
         name = self.options.get("pyobject")
         if not name or "reference" not in self.arguments[0] or not out:
             return out
+        import reference
         import theory
+
+        # Only the listing of the function the theorems judge (reference.<name>, in the module
+        # that defines it) is anchored and linked: a namesake elsewhere, such as a jax.numpy
+        # twin in another module, is pinned to it by a test, not judged by the theorems.
+        judged = getattr(reference, name, None)
+        module = getattr(judged, "__module__", "") or ""
+        if module.rsplit(".", 1)[-1] != self.arguments[0].rsplit("/", 1)[-1].removesuffix(".py"):
+            return out
 
         env = self.env
         anchor = f"listing-{name.replace('.', '-').replace('_', '-')}"
