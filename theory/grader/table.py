@@ -330,55 +330,6 @@ LEARNING_LOOPS = (
 )
 _CONTROL_LOOPS = ("sarsa", "q_learning", "double_q_learning")
 
-#: Where each graded function lives in reference/ (planning.py unless listed).
-_SOURCE_FILE = {
-    "q_from_v": "bellman.py",
-    "bellman_optimality_backup": "bellman.py",
-    "bellman_expectation_backup": "bellman.py",
-    "greedy_policy": "bellman.py",
-    **dict.fromkeys(
-        [
-            "td_target",
-            "td_error",
-            "q_learning_td_error",
-            "sarsa_td_error",
-            "expected_sarsa_target",
-            "discounted_returns",
-            "n_step_return",
-            "lambda_returns",
-        ],
-        "td.py",
-    ),
-    "epsilon_greedy_probs": "exploration.py",
-    "softmax_probs": "exploration.py",
-    "sample_average_update": "bandits.py",
-    "constant_step_update": "bandits.py",
-    **dict.fromkeys(
-        [
-            "softmax_policy",
-            "softmax_score",
-            "reward_to_go",
-            "reinforce_loss",
-            "gae",
-            "ppo_clip_objective",
-            "categorical_kl",
-        ],
-        "policy_gradient.py",
-    ),
-    **dict.fromkeys(
-        [
-            "gaussian_log_prob",
-            "gaussian_score",
-            "tanh_gaussian_log_prob",
-            "gaussian_kl",
-            "gaussian_entropy",
-            "soft_value",
-        ],
-        "continuous_control.py",
-    ),
-    **dict.fromkeys(LEARNING_LOOPS, "learning.py"),
-}
-
 
 # ---------------------------------------------------------------------------- functions of arrays
 def _agree_arrays(name: str) -> Any:
@@ -935,12 +886,18 @@ def _learning_rows() -> list[GradedFunction]:
     return rows
 
 
+def _source_file(name: str) -> str:
+    """The file of reference/ that defines ``reference.<name>``, e.g. reference/planning.py."""
+    module: str = getattr(ref, name).__module__
+    return module.replace(".", "/") + ".py"
+
+
 def _agreement(name: str, statement: str, check: Any, strategy: Any) -> Theorem:
     return Theorem(
         id=f"{name.replace('_', '-')}-matches-reference",
         title=f"{name} agrees with the reference",
         statement=statement.strip(),
-        source="the reference implementation, reference/" + _SOURCE_FILE.get(name, "planning.py"),
+        source=f"the reference implementation, {_source_file(name)}",
         uses=(name,),
         check=check,
         strategy=strategy,
