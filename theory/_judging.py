@@ -11,11 +11,16 @@ from reference import TabularMDP
 from . import oracles
 from .registry import TheoremViolation
 
-__all__ = ["vector", "matrix", "int_policy", "value_scale", "tolerance", "call", "fmt"]
+__all__ = ["vector", "matrix", "int_policy", "value_scale", "tolerance", "call", "fmt", "sup"]
 
 
 def fmt(x: Any) -> str:
     return np.array2string(np.asarray(x), precision=6, separator=", ", threshold=50)
+
+
+def sup(x: Any) -> float:
+    """max |x| over the entries of x (0 for an empty array): the sup norm of the checks."""
+    return float(np.max(np.abs(np.asarray(x)), initial=0.0))
 
 
 def call(impl: Any, name: str, *args: Any, **kwargs: Any) -> Any:

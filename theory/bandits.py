@@ -23,6 +23,7 @@ import reference as ref
 
 from . import symbolic_bandits as sb
 from ._judging import call, fmt
+from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 
 NOTES = "CS229 notes, exploration vs exploitation (deep-dive on bandits)"
@@ -50,10 +51,6 @@ def lower_confidence_bound(x: np.ndarray, low: float, high: float, delta: float 
 def upper_confidence_bound(x: np.ndarray, low: float, high: float, delta: float = DELTA) -> float:
     """The mirror of :func:`lower_confidence_bound`: P(E X > bound) <= delta."""
     return -lower_confidence_bound(-np.asarray(x), -high, -low, delta)
-
-
-def _sup(x: np.ndarray) -> float:
-    return float(np.max(np.abs(x), initial=0.0))
 
 
 def _gaps(means: np.ndarray) -> np.ndarray:

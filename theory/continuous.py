@@ -30,6 +30,7 @@ from hypothesis import strategies as st
 from scipy import stats
 
 from ._judging import call, fmt, matrix, vector
+from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 
 NOTES = "CS229 lecture notes, Part XIII (Reinforcement learning and control)"
@@ -40,10 +41,6 @@ NOTES = "CS229 lecture notes, Part XIII (Reinforcement learning and control)"
 SIGNIFICANCE = 1e-10
 
 seeds = st.integers(0, 2**32 - 1)
-
-
-def _sup(x: np.ndarray) -> float:
-    return float(np.max(np.abs(x), initial=0.0))
 
 
 def _norm(x: np.ndarray) -> float:

@@ -28,6 +28,7 @@ from scipy.special import softmax as _softmax
 from . import oracles
 from ._judging import array as _array
 from ._judging import call, fmt
+from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 from .strategies import gammas, mdps, policies
 
@@ -42,10 +43,6 @@ WILLIAMS = "Williams (1992), Simple statistical gradient-following algorithms, s
 
 EPS = float(np.finfo(float).eps)
 seeds = st.integers(0, 2**32 - 1)
-
-
-def _sup(x: Any) -> float:
-    return float(np.max(np.abs(np.asarray(x, dtype=float)), initial=0.0))
 
 
 def _norm(x: np.ndarray) -> float:

@@ -21,6 +21,7 @@ import reference as ref
 
 from ._judging import array as _array
 from ._judging import call, fmt
+from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 
 NOTES = "CS229 notes, deep-dive on DQN and its variants"
@@ -33,10 +34,6 @@ BELLEMARE = "Bellemare, Dabney and Munos (2017), A distributional perspective on
 #: Relative tolerance of the rounding-level comparisons: each compared quantity is a sum of
 #: at most a few dozen float64 terms, whose rounding error is below 1e-13 of their scale.
 RTOL = 1e-9
-
-
-def _sup(x: Any) -> float:
-    return float(np.max(np.abs(np.asarray(x, dtype=float)), initial=0.0))
 
 
 def _close(got: np.ndarray, want: np.ndarray, scale: float, what: str, context: str = "") -> None:

@@ -29,6 +29,7 @@ from reference.envs import TabularEnv
 from . import strategies as sts
 from . import symbolic_learning
 from ._judging import call, fmt, matrix, vector
+from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 
 __all__ = [
@@ -44,10 +45,6 @@ SB = "Sutton & Barto (2018)"
 NOTES = "CS229 lecture notes (TD learning and Q-learning)"
 #: The false-failure probability of each statistical check, per example.
 DELTA = 1e-9
-
-
-def _sup(x: Any) -> float:
-    return float(np.max(np.abs(x), initial=0.0))
 
 
 def _close(a: np.ndarray, b: np.ndarray, scale: float = 1.0) -> bool:

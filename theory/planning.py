@@ -44,6 +44,7 @@ from ._judging import (
     value_scale,
     vector,
 )
+from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 
 NOTES = "CS229 lecture notes, Part XIII (Reinforcement learning and control)"
@@ -113,10 +114,6 @@ def _any_planning_mdp() -> st.SearchStrategy[dict[str, Any]]:
         sts.mdps(gamma=st.floats(0.9, 0.999)).map(lambda m: {"mdp": m}),
         sts.episodic_mdps().map(lambda m: {"mdp": m}),
     )
-
-
-def _sup(x: np.ndarray) -> float:
-    return float(np.max(np.abs(x), initial=0.0))
 
 
 #: The contraction checks draw gamma in [0, 1]; their fixed-point part needs the oracle's

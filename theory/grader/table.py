@@ -26,6 +26,7 @@ from reference.envs import TabularEnv
 
 from .. import strategies as sts
 from .._judging import fmt, optimal_actions_violations, tolerance, value_scale
+from .._judging import sup as _sup
 from ..registry import Theorem, TheoremViolation, all_theorems
 from .sandbox import Returned
 
@@ -132,10 +133,6 @@ Validator = Callable[[Any, Any, str], Any]  # (value, the MDP or the named argum
 
 
 # ---------------------------------------------------------------------------- agreement checks
-def _sup(x: np.ndarray) -> float:
-    return float(np.max(np.abs(x), initial=0.0))
-
-
 def _close(got: np.ndarray, want: np.ndarray, tol: float, what: str) -> None:
     err = _sup(got - want)
     if err > tol:
