@@ -25,6 +25,7 @@ import reference as ref
 from . import oracles
 from ._judging import array as _array
 from ._judging import call, fmt
+from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 from .strategies import dirichlet_rows, mdps
 
@@ -79,28 +80,27 @@ def _complex_gradient(J: Any, theta: np.ndarray) -> np.ndarray:
     return grad
 
 
-def _eta(P: np.ndarray, R: np.ndarray, gamma: float, rho: np.ndarray, pi: np.ndarray) -> Any:
-    """rho0^T V^pi with V^pi from the linear solve (I - gamma P_pi) V = R_pi (real or complex pi)."""
+def _value(P: np.ndarray, R: np.ndarray, gamma: float, pi: np.ndarray) -> np.ndarray:
+    """V^pi from the linear solve (I - gamma P_pi) V = R_pi (real or complex pi)."""
     P_pi = np.einsum("sa,sat->st", pi, P)
     R_pi = np.einsum("sa,sa->s", pi, R)
-    return rho @ np.linalg.solve(np.eye(P.shape[0]) - gamma * P_pi, R_pi)
+    return np.linalg.solve(np.eye(P.shape[0]) - gamma * P_pi, R_pi)
+
+
+def _eta(P: np.ndarray, R: np.ndarray, gamma: float, rho: np.ndarray, pi: np.ndarray) -> Any:
+    """rho0^T V^pi (real or complex pi)."""
+    return rho @ _value(P, R, gamma, pi)
 
 
 def _values(P: np.ndarray, R: np.ndarray, gamma: float, pi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(V^pi, Q^pi) by the linear solve."""
-    V = np.linalg.solve(
-        np.eye(P.shape[0]) - gamma * np.einsum("sa,sat->st", pi, P), np.einsum("sa,sa->s", pi, R)
-    )
+    V = _value(P, R, gamma, pi)
     return V, R + gamma * P @ V
 
 
 def _visitation(P: np.ndarray, gamma: float, rho: np.ndarray, pi: np.ndarray) -> np.ndarray:
     P_pi = np.einsum("sa,sat->st", pi, P)
     return (1.0 - gamma) * np.linalg.solve((np.eye(P.shape[0]) - gamma * P_pi).T, rho)
-
-
-def _sup(x: Any) -> float:
-    return float(np.max(np.abs(np.asarray(x, dtype=float)), initial=0.0))
 
 
 def _close(got: np.ndarray, want: np.ndarray, tol: float, what: str, context: str = "") -> None:
