@@ -26,7 +26,7 @@ import optax
 
 from . import dqn_jax
 from .envs.jax_envs import CartPoleState, cartpole_reset, cartpole_step
-from .nets import Params, init_mlp, mlp
+from .nets import Params, greedy_returns_gymnasium, init_mlp, mlp
 
 __all__ = ["DQNConfig", "TrainResult", "train_dqn", "greedy_returns_gymnasium"]
 
@@ -152,22 +152,3 @@ def _compiled_run(cfg: DQNConfig) -> Any:
         return carry.params, done, ret
 
     return run
-
-
-def greedy_returns_gymnasium(params: Params, episodes: int = 100, seed: int = 0) -> np.ndarray:
-    """The undiscounted returns of the greedy policy argmax_a Q(s, a; params) in Gymnasium's own
-    CartPole-v1 (500-step time limit), one episode per seed ``seed, seed + 1, ...``."""
-    import gymnasium as gym
-
-    act = jax.jit(lambda x: jnp.argmax(mlp(params, x)))
-    env = gym.make("CartPole-v1")
-    out = np.zeros(episodes)
-    for e in range(episodes):
-        obs, _ = env.reset(seed=seed + e)
-        done = False
-        while not done:
-            obs, r, terminated, truncated, _ = env.step(int(act(obs)))
-            out[e] += r
-            done = terminated or truncated
-    env.close()
-    return out

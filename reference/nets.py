@@ -14,8 +14,9 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-__all__ = ["init_mlp", "mlp"]
+__all__ = ["init_mlp", "mlp", "greedy_returns_gymnasium"]
 
 Params = list[dict[str, jax.Array]]
 
@@ -52,3 +53,31 @@ def mlp(params: Params, x: jax.Array) -> jax.Array:
     for layer in params[:-1]:
         x = jax.nn.relu(x @ layer["w"] + layer["b"])
     return x @ params[-1]["w"] + params[-1]["b"]
+
+
+def greedy_returns_gymnasium(params: Params, episodes: int = 100, seed: int = 0) -> np.ndarray:
+    """The returns of the greedy policy argmax_a mlp(params, s)_a in Gymnasium's own CartPole-v1
+    (500-step time limit), one episode per seed ``seed, seed + 1, ...``: the evaluation of every
+    CartPole agent (Q-values for DQN, action logits for the policy-gradient agents). The network
+    is applied in numpy (float64), the same equation as :func:`mlp`, which for one observation
+    at a time is much faster than a jax call."""
+    import gymnasium as gym
+
+    layers = [(np.asarray(p["w"], np.float64), np.asarray(p["b"], np.float64)) for p in params]
+
+    def act(x: np.ndarray) -> int:
+        for w, b in layers[:-1]:
+            x = np.maximum(x @ w + b, 0.0)
+        return int(np.argmax(x @ layers[-1][0] + layers[-1][1]))
+
+    env = gym.make("CartPole-v1")
+    out = np.zeros(episodes)
+    for e in range(episodes):
+        obs, _ = env.reset(seed=seed + e)
+        done = False
+        while not done:
+            obs, r, terminated, truncated, _ = env.step(act(np.asarray(obs, np.float64)))
+            out[e] += r
+            done = terminated or truncated
+    env.close()
+    return out

@@ -39,7 +39,7 @@ from jax.flatten_util import ravel_pytree
 
 from . import pg_jax
 from .envs.jax_envs import CARTPOLE_MAX_STEPS, CartPoleState, cartpole_reset, cartpole_step
-from .nets import Params, init_mlp, mlp
+from .nets import Params, greedy_returns_gymnasium, init_mlp, mlp
 
 __all__ = [
     "ReinforceConfig",
@@ -259,33 +259,6 @@ def greedy_returns_jax(params: Params, key: jax.Array, episodes: int = 100) -> j
     init = (env, obs, jnp.ones(episodes, bool), jnp.zeros(episodes))
     (_, _, _, ret), _ = jax.lax.scan(step, init, None, length=CARTPOLE_MAX_STEPS)
     return ret
-
-
-def greedy_returns_gymnasium(params: Params, episodes: int = 100, seed: int = 0) -> np.ndarray:
-    """The returns of the greedy policy argmax_a mlp(params, s)_a in Gymnasium's own CartPole-v1
-    (500-step time limit), one episode per seed ``seed, seed + 1, ...``. The network is applied
-    in numpy (float64), the same equation as :func:`reference.nets.mlp`, which for one
-    observation at a time is much faster than a jax call."""
-    import gymnasium as gym
-
-    layers = [(np.asarray(p["w"], np.float64), np.asarray(p["b"], np.float64)) for p in params]
-
-    def act(x: np.ndarray) -> int:
-        for w, b in layers[:-1]:
-            x = np.maximum(x @ w + b, 0.0)
-        return int(np.argmax(x @ layers[-1][0] + layers[-1][1]))
-
-    env = gym.make("CartPole-v1")
-    out = np.zeros(episodes)
-    for e in range(episodes):
-        obs, _ = env.reset(seed=seed + e)
-        done = False
-        while not done:
-            obs, r, terminated, truncated, _ = env.step(act(np.asarray(obs, np.float64)))
-            out[e] += r
-            done = terminated or truncated
-    env.close()
-    return out
 
 
 def _drive(
