@@ -5,6 +5,7 @@ The public API is the names below; everything else is an implementation detail.
 
 from . import (
     bandits,
+    batched,
     continuous,
     continuous_control,
     dqn,
@@ -20,6 +21,7 @@ from . import (
 
 # Each module's __all__ is part of the public API.
 from .bandits import *  # noqa: F403
+from .batched import *  # noqa: F403
 from .bellman import (
     bellman_expectation_backup,
     bellman_optimality_backup,
@@ -80,6 +82,7 @@ for _module in (
     exploration,
     td,
     learning,
+    batched,
     bandits,
     continuous,
     features,
