@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import pytest
 import scipy.stats
+import seeds
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -252,6 +253,7 @@ def test_a_batch_updates_each_run_as_if_it_were_alone() -> None:
     assert tiled.runs == 12 and np.array_equal(tiled.states[8:], episodes.states)
 
 
+@pytest.mark.statistical
 def test_the_episode_lengths_of_many_runs_have_the_exact_distribution() -> None:
     """The 5-state walk from C: P(T = n) = mu Q^(n-1) r, with Q the walk among the five
     nonterminal states and r its exit probabilities (T is odd and at least 3). 2,000
@@ -260,7 +262,7 @@ def test_the_episode_lengths_of_many_runs_have_the_exact_distribution() -> None:
     probability about 1e-6 (the chi-square approximation is fine here: every expected
     count is above 150)."""
     env = random_walk()
-    episodes = B.sample_episodes(env, np.zeros(7, dtype=np.int64), 2000, 10, _rng(0))
+    episodes = B.sample_episodes(env, np.zeros(7, dtype=np.int64), 2000, 10, seeds.rng(0))
     P = env.P[:, 0]
     Q, r = P[1:6, 1:6], P[1:6, [0, 6]].sum(axis=1)
     mu = env.initial[1:6]
@@ -273,15 +275,16 @@ def test_the_episode_lengths_of_many_runs_have_the_exact_distribution() -> None:
     assert scipy.stats.chisquare(observed, expected).pvalue > 1e-6
 
 
+@pytest.mark.statistical
 def test_the_first_choice_of_many_runs_is_a_fair_coin() -> None:
     """Sutton & Barto's Figure 6.5 MDP: with Q0 = 0 both actions of A tie, so the first
     action of episode 1 is left with probability exactly 1/2 in every run. Over 10,000 runs,
     Hoeffding's inequality puts the fraction within t = sqrt(ln(2 / 1e-6) / (2 * 10,000)) =
-    0.027 of 1/2 except with probability 1e-6."""
+    0.027 of 1/2 except with probability 1e-6 (for each of the three loops)."""
     env = maximization_bias_mdp()
     t = np.sqrt(np.log(2 / 1e-6) / (2 * 10_000))
     for batched in (B.batched_q_learning, B.batched_double_q_learning, B.batched_sarsa):
-        res = batched(env, 10_000, 1, _rng(5), alpha=0.1, epsilon=0.1)
+        res = batched(env, 10_000, 1, seeds.rng(5), alpha=0.1, epsilon=0.1)
         assert abs(np.mean(res.initial_actions[:, 0] == MAX_BIAS_LEFT) - 0.5) <= t
 
 
