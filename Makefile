@@ -51,21 +51,25 @@ test: $(STAMP) $(MATHJAX) browser
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[bench]"
 	$(BIN)/python tests/bench_planning.py
+	$(BIN)/python tests/bench_learning.py
 	$(BIN)/python tests/bench_mcts.py
 
 check: $(STAMP)
 	$(BIN)/rlref check
 
-# Every theorem on the reference under SEEDS fresh Hypothesis seeds (the default run checks
-# each on its fixed seed, in the book); a failure names its seed, which replays it with
-#   .venv/bin/python -m pytest -m fresh_seeds --hypothesis-seed=<seed>
+# Every theorem on the reference and every statistical test (marked `statistical`: each states
+# its false-failure bound) under SEEDS fresh seeds. The default run checks each theorem on its
+# fixed Hypothesis seed, in the book, and each statistical test on its fixed numpy seeds; here
+# both are replaced by a fresh one per round (--hypothesis-seed, and RLREF_SEED, which offsets
+# every seed of tests/seeds.py). A failure names its seed, which replays it with
+#   RLREF_SEED=<seed> .venv/bin/python -m pytest -m 'fresh_seeds or statistical' --hypothesis-seed=<seed>
 SEEDS ?= 20
 seeds: $(STAMP)
 	@failed=""; for i in $$(seq $(SEEDS)); do \
 	  s=$$(od -An -N4 -tu4 /dev/urandom | tr -d ' '); \
 	  echo "seed $$s ($$i of $(SEEDS))"; \
-	  $(BIN)/python -m pytest -n 2 -q -p no:cacheprovider -m fresh_seeds --hypothesis-seed=$$s $(PYTEST_ARGS) \
-	    || failed="$$failed $$s"; \
+	  RLREF_SEED=$$s $(BIN)/python -m pytest -n 2 -q -p no:cacheprovider -m 'fresh_seeds or statistical' \
+	    --hypothesis-seed=$$s $(PYTEST_ARGS) || failed="$$failed $$s"; \
 	done; \
 	if [ -n "$$failed" ]; then echo "make seeds: failures under the seeds$$failed" >&2; exit 1; fi; \
 	echo "make seeds: $(SEEDS) seeds, no failure"

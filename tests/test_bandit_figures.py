@@ -4,7 +4,10 @@
 reading tolerance (0.1 in average reward, 5 percentage points in % optimal action); on top
 of it every assertion allows 5 standard errors of the Monte Carlo estimate over the 2000
 independent runs, computed from the runs themselves (a two-sided normal tail of 5.7e-7).
-The seeds are fixed, so the outcome is deterministic.
+An ordering between two curves is asserted as a positive paired difference, where the
+difference measured on other seeds is at least 6 standard errors (a one-sided normal tail of
+1e-9). The seeds are fixed (offset by RLREF_SEED under ``make seeds``), so a default run is
+deterministic.
 """
 
 from __future__ import annotations
@@ -15,8 +18,11 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.stats
+from seeds import rng
 
 import reference as ref
+
+pytestmark = pytest.mark.statistical
 
 RUNS, STEPS = 2000, 1000
 LAST = slice(900, 1000)  # steps 901..1000, the right edge of the figures
@@ -31,8 +37,8 @@ def play_testbed(name: str) -> ref.BanditResult:
         "eps-0.1": ref.EpsilonGreedy(0.1),
         "ucb-2": ref.UCB(2.0),
     }
-    bandit = ref.ten_armed_testbed(RUNS, np.random.default_rng(2018))
-    return ref.run_bandit(bandit, strategies[name], STEPS, np.random.default_rng(22))
+    bandit = ref.ten_armed_testbed(RUNS, rng(2018))
+    return ref.run_bandit(bandit, strategies[name], STEPS, rng(22))
 
 
 def window(values: np.ndarray) -> tuple[float, float]:
@@ -72,32 +78,39 @@ def test_figure_2_2_epsilon_0_1() -> None:
     assert reward == pytest.approx(1.4, abs=0.1 + Z * se)
     optimal, se = window(res.optimal.astype(float))
     assert optimal == pytest.approx(0.80, abs=0.05 + Z * se)
-    assert res.optimal.mean(axis=0).max() <= 0.91 + Z * np.sqrt(0.91 * 0.09 / RUNS)
+    # At each step the optimal fraction is a Binomial(2000, p) / 2000 with p <= 0.91: its
+    # 1 - 1e-9 quantile bounds each of the 1000 steps, a union bound of 1e-6 in all.
+    ceiling = scipy.stats.binom.isf(1e-9, RUNS, 0.91) / RUNS
+    assert res.optimal.mean(axis=0).max() <= ceiling
 
 
 def test_figure_2_2_ordering_at_step_1000() -> None:
     # At step 1000 the curves are ordered eps = 0.1 > eps = 0.01 > greedy in both panels. The
     # three methods play the same 2000 bandits, so the standard error is that of the paired
-    # per-run differences.
+    # per-run differences. Measured on 4 other seed pairs, the closest pair (average reward,
+    # eps = 0.1 over eps = 0.01) is 0.052-0.061 above 0, 6.1-7.1 standard errors; the others
+    # are at least 17 standard errors. So a positive difference is asserted: a false failure
+    # needs an estimate 6 standard errors below its mean (one-sided normal tail 1e-9). (Asking
+    # for 5 standard errors above 0 instead, as this test once did, fails on about 1 seed
+    # pair in 6.)
     runs = {name: play_testbed(name) for name in ("greedy", "eps-0.01", "eps-0.1")}
     for panel in ("rewards", "optimal"):
         for worse, better in (("greedy", "eps-0.01"), ("eps-0.01", "eps-0.1")):
             diff = (
                 getattr(runs[better], panel)[:, LAST].astype(float) - getattr(runs[worse], panel)[:, LAST]
             ).mean(axis=1)
-            se = diff.std(ddof=1) / np.sqrt(RUNS)
-            assert diff.mean() > Z * se, f"{panel}: {better} is not above {worse}"
+            assert diff.mean() > 0, f"{panel}: {better} is not above {worse}"
 
 
 def test_figure_2_4_ucb_beats_epsilon_greedy_after_the_first_steps() -> None:
     # Figure 2.4: UCB with c = 2 lies above epsilon-greedy (eps = 0.1) after the first few
     # hundred steps and approaches the best possible 1.55 at step 1000. Checked on every
-    # 100-step window from step 301 on; the standard error is that of the paired difference.
+    # 100-step window from step 301 on, as a positive paired difference: measured on 4 other
+    # seed pairs, every window's difference is at least 16 standard errors above 0.
     ucb, eps = play_testbed("ucb-2"), play_testbed("eps-0.1")
     for start in range(300, STEPS, 100):
         diff = (ucb.rewards[:, start : start + 100] - eps.rewards[:, start : start + 100]).mean(axis=1)
-        se = diff.std(ddof=1) / np.sqrt(RUNS)
-        assert diff.mean() > Z * se, f"steps {start + 1}..{start + 100}"
+        assert diff.mean() > 0, f"steps {start + 1}..{start + 100}"
     reward, se = window(ucb.rewards)
     assert reward == pytest.approx(1.5, abs=0.1 + Z * se)
     assert reward < best_possible_reward()
@@ -110,4 +123,5 @@ def test_figure_2_4_spike_at_step_11() -> None:
     spike = r[:, 10]
     for label, other in (("step 10", r[:, 9]), ("steps 12-21", r[:, 11:21].mean(axis=1))):
         diff = spike - other  # paired over the runs
-        assert diff.mean() > Z * diff.std(ddof=1) / np.sqrt(RUNS), f"step 11 is not above {label}"
+        # measured on 4 other seed pairs: 27 (step 10) and 8.3-10.9 (steps 12-21) standard errors
+        assert diff.mean() > 0, f"step 11 is not above {label}"

@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import scipy.linalg
+import seeds
 from gymnasium.utils.env_checker import check_env
 from hypothesis import given
 from hypothesis import strategies as st
@@ -95,12 +96,13 @@ def test_sampling_discretization_matches_nearest_vertex_for_deterministic_moves(
     np.testing.assert_array_equal(mdp.dense_P()[np.arange(11), 1, j], 1.0)
 
 
+@pytest.mark.statistical
 def test_sampling_discretization_estimates_probabilities_and_is_reproducible() -> None:
     def noisy(X, a, m, rng):
         return X[:, None, :] + rng.normal(0, 0.1, size=(X.shape[0], m, 1))
 
     def build(seed: int) -> ref.TabularMDP:
-        rng = np.random.default_rng(seed)
+        rng = seeds.rng(seed)
         return ref.discretize_by_sampling(noisy, lambda X, a: X[:, 0], [-1.0], [1.0], 11, 1, 0.9, 20_000, rng)
 
     P = build(1).dense_P()
@@ -167,8 +169,9 @@ def test_noise_covariance_is_unbiased_and_refuses_too_few_residuals() -> None:
         ref.noise_covariance(E, 3)
 
 
+@pytest.mark.statistical
 def test_sampled_linear_model_has_the_stated_mean_and_covariance() -> None:
-    rng = np.random.default_rng(5)
+    rng = seeds.rng(5)
     A, B, Sigma = np.eye(2), np.array([[1.0], [0.0]]), np.array([[0.04, 0.01], [0.01, 0.09]])
     out = ref.sample_linear_model(A, B, Sigma, np.zeros((1, 2)), np.ones((1, 1)), 40_000, rng)
     assert out.shape == (1, 40_000, 2)

@@ -14,6 +14,7 @@ import gymnasium as gym
 import matplotlib
 import numpy as np
 import pytest
+import seeds
 from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
 
@@ -92,6 +93,7 @@ def test_sampled_transitions_are_transitions_of_the_model(name):
         s = env.reset()[0] if terminated else s2
 
 
+@pytest.mark.statistical
 def test_sampling_frequencies_match_P():
     # 4x3 world, "up" from the start (2, 0): up to (1, 0) w.p. 0.8, right to (2, 1) w.p. 0.1,
     # left bumps the edge and stays w.p. 0.1. With n = 20000 draws, Hoeffding gives
@@ -101,7 +103,7 @@ def test_sampling_frequencies_match_P():
     start = env.layout.state_of((2, 0))
     counts = np.zeros(env.mdp.n_states)
     n = 20_000
-    env.reset(seed=0)
+    env.reset(seed=seeds.seed(0))
     for _ in range(n):
         env.reset()
         s2, *_ = env.step(0)
@@ -364,6 +366,7 @@ def test_frozen_lake_slippery_table_details():
     assert mdp.R[14, 2] == pytest.approx(1 / 3)
 
 
+@pytest.mark.statistical
 def test_frozen_lake_slippery_rewards_by_sampling():
     # Monte Carlo check of R(14, right) = 1/3 and P_{14, right} against env.step itself.
     # Hoeffding with n = 20000: P(|mean - mu| >= 0.02) <= 2 exp(-16) < 2.3e-7 for the reward
@@ -371,7 +374,7 @@ def test_frozen_lake_slippery_rewards_by_sampling():
     env = make_toy("FrozenLake-slippery")
     mdp = mdp_from_gymnasium(env, 0.99)
     base = env.unwrapped
-    base.reset(seed=3)
+    base.reset(seed=seeds.seed(3))
     n, total, counts = 20_000, 0.0, np.zeros(16)
     for _ in range(n):
         base.s = 14

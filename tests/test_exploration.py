@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import seeds
 
 from reference import epsilon_greedy_probs, greedy_probs, sample, softmax_probs, ucb_scores
 
 
+@pytest.mark.statistical
 def test_sample_never_draws_an_action_of_probability_zero() -> None:
     # The cumulative sum of [0.7, 0.2, 0.1, 0.0] rounds to 0.9999999999999999; a sampler
     # that compares against it unnormalized can return the last, impossible action.
-    rng = np.random.default_rng(0)
+    rng = seeds.rng(0)
     for p in ([0.7, 0.2, 0.1, 0.0], [0.0, 0.5, 0.5], [0.0, 1.0, 0.0]):
         probs = np.tile(p, (100_000, 1))
         counts = np.bincount(sample(probs, rng), minlength=len(p))

@@ -12,6 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+import seeds
 
 import reference as ref
 from reference import (
@@ -210,13 +211,16 @@ def test_mc_with_1_over_n_is_the_average_of_the_returns(first_visit: bool) -> No
     assert all(res.V[s] == 0.0 for s in unvisited)
 
 
+@pytest.mark.statistical
 def test_mc_converges_on_the_random_walk() -> None:
     env, pol = random_walk(), np.zeros(7, dtype=np.int64)
-    res = mc_prediction(env, pol, 2000, np.random.default_rng(8))
-    # first-visit returns from state s are i.i.d. Bernoulli(V(s)); every state is visited in at
-    # least 600 of the 2000 episodes (each is reached with probability >= 1/3 (gambler's ruin))
-    # and Hoeffding gives P(|mean - V| > 0.1) <= 2 exp(-2 * 600 * 0.01) < 1.3e-5 (seed fixed anyway)
-    np.testing.assert_allclose(res.V[1:6], random_walk_values()[1:6], atol=0.1)
+    res = mc_prediction(env, pol, 2000, seeds.rng(8))
+    # First-visit returns from state s are i.i.d. Bernoulli(V(s)). Each state is reached in an
+    # episode with probability >= 1/3 (gambler's ruin), so its visits N_s ~ Binomial(2000, >= 1/3)
+    # fall below 500 with probability < 1e-15 (Chernoff: mean 667, 8 standard deviations). Given
+    # N_s >= 500, Hoeffding gives P(|mean - V| > 0.13) <= 2 exp(-2 * 500 * 0.13^2) = 9e-8 per
+    # state: 5e-7 over the 5 states.
+    np.testing.assert_allclose(res.V[1:6], random_walk_values()[1:6], atol=0.13)
 
 
 def test_n_step_sarsa_with_n_1_is_sarsa() -> None:

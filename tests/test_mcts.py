@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+import seeds
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
@@ -147,6 +148,7 @@ def test_best_action_switch_between_visits_and_value() -> None:
         ref.best_action(Node(g, ()), rng)
 
 
+@pytest.mark.statistical
 def test_best_action_breaks_ties_uniformly() -> None:
     g = TreeGame([0.0, 0.0, 0.0])
     root = Node(g, ())
@@ -154,7 +156,7 @@ def test_best_action_breaks_ties_uniformly() -> None:
         child = Node(g, (a,), mover=0)
         child.N = 5
         root.children[a] = child
-    rng = np.random.default_rng(0)
+    rng = seeds.rng(0)
     M = 3000
     freq = np.bincount([ref.best_action(root, rng) for _ in range(M)], minlength=3) / M
     # Hoeffding per action, union bound over 3: P(|freq - 1/3| > r) <= 6 exp(-2 M r^2) = 1e-9 at r below.
@@ -163,9 +165,10 @@ def test_best_action_breaks_ties_uniformly() -> None:
 
 
 # ---------------------------------------------------------------- PUCT, noise, temperature
+@pytest.mark.statistical
 def test_dirichlet_noise_is_a_distribution_with_the_right_mean() -> None:
     p = np.array([0.7, 0.2, 0.1, 0.0])
-    rng = np.random.default_rng(2)
+    rng = seeds.rng(2)
     M = 2000
     draws = np.array([ref.dirichlet_noise(p, 0.3, 0.25, rng) for _ in range(M)])
     assert np.allclose(draws.sum(axis=1), 1.0) and np.all(draws >= 0)
