@@ -54,7 +54,11 @@ def _probability(x: float, name: str) -> float:
 
 def greedy_probs(q: Any) -> np.ndarray:
     """pi(a) = 1 / |argmax q| on the maximizing actions, 0 elsewhere (ties split evenly)."""
-    arr = _q(q)
+    return _greedy(_q(q))
+
+
+def _greedy(arr: np.ndarray) -> np.ndarray:
+    """greedy_probs of a validated array (the episode loops call this once per step)."""
     best = arr == arr.max(axis=-1, keepdims=True)
     return best / best.sum(axis=-1, keepdims=True)
 
@@ -68,7 +72,7 @@ def epsilon_greedy_probs(q: Any, epsilon: float) -> np.ndarray:
     """
     eps = _probability(epsilon, "epsilon")
     arr = _q(q)
-    return (1.0 - eps) * greedy_probs(arr) + eps / arr.shape[-1]
+    return (1.0 - eps) * _greedy(arr) + eps / arr.shape[-1]
 
 
 def softmax_probs(q: Any, tau: float) -> np.ndarray:
