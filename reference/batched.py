@@ -387,10 +387,9 @@ def batched_td0(episodes: EpisodeBatch, *, alpha: Any = 0.1, V0: Any = None) -> 
     for k in range(episodes.n_episodes):
         T, d = episodes.lengths[:, k], _discounts(episodes, k)
         for t in range(int(T.max(initial=0))):
-            on = t < T
-            rows, s, s2 = idx[on], episodes.states[on, k, t], episodes.states[on, k, t + 1]
-            delta = td_error(V[rows, s], episodes.rewards[on, k, t], d[on, t], V[rows, s2])
-            V[rows, s] += alpha[on] * delta
+            s, s2 = episodes.states[:, k, t], episodes.states[:, k, t + 1]
+            delta = td_error(V[idx, s], episodes.rewards[:, k, t], d[:, t], V[idx, s2])
+            V[idx, s] += np.where(t < T, alpha * delta, 0.0)  # a run whose episode ended adds 0
         history[:, k + 1] = V
     return _result(episodes, V, history)
 
@@ -417,11 +416,10 @@ def batched_mc(
             G[:, t] = g
         seen = np.zeros((R, episodes.n_states), dtype=bool)
         for t in range(L):
-            s = episodes.states[:, k, t]
-            on = (t < T) & ~(first_visit & seen[idx, s])
-            rows, s_on = idx[on], s[on]
-            V[rows, s_on] += alpha[on] * (G[on, t] - V[rows, s_on])
-            seen[idx[t < T], s[t < T]] = True
+            s, on = episodes.states[:, k, t], t < T
+            if first_visit:
+                on, seen[idx, s] = on & ~seen[idx, s], seen[idx, s] | on
+            V[idx, s] += np.where(on, alpha * (G[:, t] - V[idx, s]), 0.0)
         history[:, k + 1] = V
     return _result(episodes, V, history)
 
@@ -464,10 +462,9 @@ def batched_n_step_td(
         end = np.minimum(np.arange(L)[None, :] + int(n), T[:, None])
         s_end = np.take_along_axis(episodes.states[:, k], end, axis=1)
         for tau in range(L):
-            on = tau < T
-            rows, s = idx[on], episodes.states[on, k, tau]
-            G = win_G[on, tau] + win_D[on, tau] * V[rows, s_end[on, tau]]
-            V[rows, s] += alpha[on] * (G - V[rows, s])
+            s = episodes.states[:, k, tau]
+            G = win_G[:, tau] + win_D[:, tau] * V[idx, s_end[:, tau]]
+            V[idx, s] += np.where(tau < T, alpha * (G - V[idx, s]), 0.0)
         history[:, k + 1] = V
     return _result(episodes, V, history)
 
@@ -508,19 +505,18 @@ def batched_td_lambda(
         e, dV = np.zeros((R, S)), np.zeros((R, S))
         W = V if online else V.copy()  # the values the TD errors are computed with
         for t in range(int(T.max(initial=0))):
-            on = t < T
-            rows, s, s2 = idx[on], episodes.states[on, k, t], episodes.states[on, k, t + 1]
-            e[on] = decay * e[on]
+            s, s2 = episodes.states[:, k, t], episodes.states[:, k, t + 1]
+            e = decay * e  # (a run whose episode ended moves its trace, which is reset next episode)
             if trace == "accumulating":
-                e[rows, s] += 1.0
+                e[idx, s] += 1.0
             else:
-                e[rows, s] = 1.0
-            delta = td_error(W[rows, s], episodes.rewards[on, k, t], d[on, t], W[rows, s2])
-            step = (alpha[on] * delta)[:, None] * e[on]
+                e[idx, s] = 1.0
+            delta = td_error(W[idx, s], episodes.rewards[:, k, t], d[:, t], W[idx, s2])
+            step = np.where(t < T, alpha * delta, 0.0)[:, None] * e  # 0 for a run whose episode ended
             if online:
-                V[on] += step
+                V += step
             else:
-                dV[on] += step
+                dV += step
         if not online:
             V += dV
         history[:, k + 1] = V
@@ -559,9 +555,8 @@ def batched_lambda_return(
             G[:, t] = g
         if sequential:
             for t in range(L):
-                on = t < T
-                rows, s = idx[on], states[on, t]
-                V[rows, s] += alpha[on] * (G[on, t] - V[rows, s])
+                s = states[:, t]
+                V[idx, s] += np.where(t < T, alpha * (G[:, t] - V[idx, s]), 0.0)
         else:
             dV = np.zeros_like(V)
             inside = np.arange(L)[None, :] < T[:, None]
