@@ -11,7 +11,13 @@ machine's speed cancels out:
    and on a 100x100 grid;
 4. a full solve to tol 1e-6 with gamma = 0.95 at S = 10^6 (A = 4, 8 successors): seconds
    and peak memory as a multiple of the bytes of P (targets: < 120 s, < 2.5x);
-5. seconds per sweep for S = 10^3 ... 10^6 and the fitted growth exponent (target ~1).
+5. seconds per sweep for S = 10^3 ... 10^6 and the fitted growth exponent (target ~1);
+6. the memory limit: the machine's memory bandwidth (a STREAM triad, in numpy and in numba
+   on one and on all threads), the bytes a sweep must move, and the fused sweep of
+   ``reference.fused`` (one compiled pass over P on every core) against one raw
+   single-threaded CSR product at 10^5 and 10^6 states (target <= 1.0x), its achieved
+   bandwidth (target >= 50% of the triad's) and its growth exponent from 10^4 to 10^6
+   states (target: no worse than the raw product's).
 
 Run ``python tests/bench_planning.py --quick`` for a smaller version (S <= 10^5).
 """
@@ -29,6 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 
 import reference as ref
+import reference.fused as ref_fused
 from reference import TabularMDP
 from reference.envs import notes_gridworld
 
@@ -146,6 +153,138 @@ def our_setup_seconds(mdp: TabularMDP) -> float:
     start = time.perf_counter()
     TabularMDP(mdp.P_matrix, mdp.R, mdp.gamma)
     return time.perf_counter() - start
+
+
+# ---------------------------------------------------------------------- the memory limit
+def paired_best(fns: dict[str, Callable[[], Any]], rounds: int = 9) -> dict[str, float]:
+    """The fastest time of each fn, timed in turns (one call of each per round), so that a
+    slow spell of a shared machine hits all of them and not only the one running then."""
+    best = {name: np.inf for name in fns}
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - start)
+    return best
+
+
+def _with_threads(fn: Callable[[], Any], threads: int) -> Callable[[], Any]:
+    """fn run on ``threads`` numba threads (restoring the previous number after)."""
+    import numba
+
+    def run() -> Any:
+        before = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            return fn()
+        finally:
+            numba.set_num_threads(before)
+
+    return run
+
+
+def triad_bandwidth(n: int = 2**25, rounds: int = 10) -> dict[str, float]:
+    """Memory bandwidth in bytes/s by STREAM's triad a = b + s c on arrays of n doubles.
+
+    n = 2^25 makes each array 256 MiB, eight times the 32 MiB L3 cache of these machines.
+    The bytes are counted as STREAM counts them, 3 * 8 * n per triad (two arrays read, one
+    written; the cache's write-allocate read of a is not counted). numpy needs two passes
+    (s c into a, then a += b), so its figure understates the machine; the numba triad is one
+    pass, timed on one thread and on all of them. Returns {"numpy": ..., "numba, 1 thread":
+    ..., "numba, N threads": ...}; with numba missing, only numpy's.
+    """
+    a, b, c = np.zeros(n), np.ones(n), np.full(n, 2.0)
+
+    def numpy_triad() -> None:
+        np.multiply(c, 3.0, out=a)
+        np.add(a, b, out=a)
+
+    fns: dict[str, Callable[[], Any]] = {"numpy": numpy_triad}
+    if ref_fused.numba_available():
+        kernel = _triad_kernel()
+        kernel(a, b, c, 3.0)  # compile
+        threads = _numba_threads()
+        fns["numba, 1 thread"] = _with_threads(lambda: kernel(a, b, c, 3.0), 1)
+        fns[f"numba, {threads} threads"] = lambda: kernel(a, b, c, 3.0)
+    return {name: 3 * 8 * n / t for name, t in paired_best(fns, rounds).items()}
+
+
+def _numba_threads() -> int:
+    import numba
+
+    return int(numba.get_num_threads())
+
+
+def _triad_kernel() -> Callable[..., None]:
+    import numba
+
+    @numba.njit(parallel=True, nogil=True)
+    def triad(a: np.ndarray, b: np.ndarray, c: np.ndarray, scalar: float) -> None:
+        for i in numba.prange(a.size):
+            a[i] = b[i] + scalar * c[i]
+
+    return triad
+
+
+def sweep_bytes(mdp: TabularMDP) -> int:
+    """The bytes one sweep must move: P's data, indices and indptr, R, V and V_new.
+
+    V is counted once, S * 8 bytes: a lower bound (each value of V read once; the gathers
+    V[indices] may read a value many times, and each from its own cache line, when V does
+    not stay in the cache). So the bandwidth a sweep achieves, these bytes over its time,
+    is a lower bound too.
+    """
+    S, SA = mdp.n_states, mdp.n_states * mdp.n_actions
+    return bytes_of(mdp.P_matrix) + SA * 8 + 2 * S * 8
+
+
+def raw_product_bytes(mdp: TabularMDP) -> int:
+    """The bytes of one raw product P @ V: P, V once (a lower bound, as above) and the SA results."""
+    S, SA = mdp.n_states, mdp.n_states * mdp.n_actions
+    return bytes_of(mdp.P_matrix) + S * 8 + SA * 8
+
+
+def neighbour_mdp(mdp: TabularMDP) -> TabularMDP:
+    """``mdp`` with the successors of state s moved to s, s+1, ..., s+k-1 (mod S): the same
+    probabilities, rewards and number of nonzeros, but reads of V that the cache serves.
+
+    A diagnosis, not a benchmark model: its sweep moves the same bytes as ``mdp``'s, so the
+    difference between the two is what the random reads of V cost.
+    """
+    P = mdp.P_matrix
+    S = mdp.n_states
+    rows = np.repeat(np.arange(P.shape[0]), np.diff(P.indptr))
+    offset = np.arange(P.nnz) - P.indptr[rows]  # position of each nonzero within its row
+    indices = ((rows // mdp.n_actions + offset) % S).astype(P.indices.dtype)
+    return TabularMDP(sp.csr_array((P.data, indices, P.indptr), shape=P.shape), mdp.R, mdp.gamma)
+
+
+def memory_limit(mdp: TabularMDP, sweeps: int = 10, rounds: int = 7) -> dict[str, float]:
+    """Seconds of one raw product, one readable sweep and one fused sweep (all threads and
+    one), timed in turns; each sweep time is that of ``sweeps`` sweeps of value iteration
+    itself, divided by ``sweeps``."""
+    P, V = mdp.P_matrix, np.random.default_rng(0).random(mdp.n_states)
+
+    def fused() -> None:
+        try:
+            ref_fused.fused_value_iteration(mdp, tol=1e-300, max_iterations=sweeps)
+        except ValueError:
+            pass
+
+    def readable() -> None:
+        try:
+            ref.value_iteration(mdp, tol=1e-300, max_iterations=sweeps)
+        except ValueError:
+            pass
+
+    fused()  # compile (or load numba's cache) before timing
+    fns: dict[str, Callable[[], Any]] = {
+        "raw": lambda: [P @ V for _ in range(sweeps)],
+        "readable": readable,
+        "fused": fused,
+        "fused, 1 thread": _with_threads(fused, 1),
+    }
+    return {name: t / sweeps for name, t in paired_best(fns, rounds).items()}
 
 
 # ---------------------------------------------------------------------- the measurements
@@ -271,12 +410,93 @@ def main(argv: list[str] | None = None) -> int:
     raw_exponent = growth_exponent([r[0] for r in rows][1:], [r[2] for r in rows][1:])
     lines.append(("raw product growth exponent (S >= 10^4)", f"{raw_exponent:.2f}", "(the limit)", ""))
 
+    print("6. the memory limit: bandwidth, bytes per sweep, the fused sweep")
+    if not ref_fused.numba_available():
+        print("   numba is not installed (pip install numba): the fused sweep is skipped")
+        lines.append(("fused sweep (reference.fused)", "no numba", "<= 1.0x raw", "skipped"))
+    else:
+        memory_limit_section(lines, [10**4, 10**5] + ([10**6] if not args.quick else []))
+
     width = max(len(r[0]) for r in lines)
     print()
     print(f"{'measure':<{width}}  {'measured':>13}  {'target':<16}  result")
     for name, value, target, result in lines:
         print(f"{name:<{width}}  {value:>13}  {target:<16}  {result}")
     return 0
+
+
+def memory_limit_section(lines: list[tuple[str, str, str, str]], sizes: list[int]) -> None:
+    """Section 6 of :func:`main`: prints its measurements and adds its rows to ``lines``."""
+    bandwidth = triad_bandwidth()
+    for name, bw in bandwidth.items():
+        print(f"   STREAM triad, {name}: {bw / 1e9:.1f} GB/s")
+    limit_name = max(bandwidth, key=lambda name: bandwidth[name])
+    limit = bandwidth[limit_name]
+    print(f"   the machine's bandwidth below: {limit / 1e9:.1f} GB/s (triad, {limit_name})")
+    rows = []
+    for S in sizes:
+        mdp = ref.random_sparse_mdp(S, 4, 8, np.random.default_rng(S), gamma=0.95)
+        t = memory_limit(mdp, sweeps=5 if S >= 10**6 else 10)
+        moved, raw_moved = sweep_bytes(mdp), raw_product_bytes(mdp)
+        rows.append((S, t))
+        print(
+            f"   S = {S:>8}: {moved / 2**20:6.1f} MiB per sweep; ms per raw P @ V {t['raw'] * 1e3:8.2f}, "
+            f"readable sweep {t['readable'] * 1e3:8.2f}, fused {t['fused'] * 1e3:8.2f} "
+            f"(1 thread {t['fused, 1 thread'] * 1e3:8.2f})"
+        )
+        print(
+            f"   {'':>14}bandwidth, % of the triad's: raw {raw_moved / t['raw'] / limit:4.0%}, "
+            f"readable {moved / t['readable'] / limit:4.0%}, fused {moved / t['fused'] / limit:4.0%} "
+            f"(1 thread {moved / t['fused, 1 thread'] / limit:4.0%})"
+        )
+        if S >= 10**5:
+            ratio = t["fused"] / t["raw"]
+            lines.append(
+                (f"fused sweep / raw P @ V (S = {S})", f"{ratio:.2f}x", "<= 1.0x", _ok(ratio <= 1.0))
+            )
+            lines.append(
+                (
+                    f"readable sweep / raw P @ V (S = {S})",
+                    f"{t['readable'] / t['raw']:.2f}x",
+                    "(for comparison)",
+                    "",
+                )
+            )
+    big_S, big = rows[-1]
+    big_mdp = ref.random_sparse_mdp(big_S, 4, 8, np.random.default_rng(big_S), gamma=0.95)
+    mdp_bytes = sweep_bytes(big_mdp)
+    fraction = mdp_bytes / big["fused"] / limit
+    near = memory_limit(neighbour_mdp(big_mdp), sweeps=5 if big_S >= 10**6 else 10)
+    near_fraction = mdp_bytes / near["fused"] / limit
+    print(
+        f"   diagnosis at S = {big_S}: successors s, ..., s+7 instead of random ones (same bytes): "
+        f"fused {near['fused'] * 1e3:.2f} ms, {near_fraction:.0%} of the triad's bandwidth"
+    )
+    lines.append(
+        (f"fused sweep bandwidth / triad's (S = {big_S})", f"{fraction:.0%}", ">= 50%", _ok(fraction >= 0.5))
+    )
+    lines.append((f"  the same, successors s..s+7 (S = {big_S})", f"{near_fraction:.0%}", "(diagnosis)", ""))
+    lines.append(
+        (
+            f"readable sweep bandwidth / triad's (S = {big_S})",
+            f"{mdp_bytes / big['readable'] / limit:.0%}",
+            "(for comparison)",
+            "",
+        )
+    )
+    S_fit = [r[0] for r in rows]
+    e_fused = growth_exponent(S_fit, [r[1]["fused"] for r in rows])
+    e_raw = growth_exponent(S_fit, [r[1]["raw"] for r in rows])
+    span = f"{S_fit[0]:.0e}-{S_fit[-1]:.0e}".replace("e+0", "e")
+    lines.append(
+        (
+            f"fused sweep growth exponent ({span})",
+            f"{e_fused:.2f}",
+            f"<= raw's {e_raw:.2f}",
+            _ok(e_fused <= e_raw),
+        )
+    )
+    lines.append((f"raw product growth exponent ({span})", f"{e_raw:.2f}", "(same run)", ""))
 
 
 def _ok(flag: bool) -> str:
