@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import jax
 import jax.numpy as jnp
@@ -148,7 +148,11 @@ def _compiled_run(cfg: DQNConfig) -> Any:
             params, params, optimizer.init(params), env, obs, jnp.zeros(()),
             jnp.zeros((N, 4)), jnp.zeros(N, jnp.int32), jnp.zeros(N), jnp.zeros((N, 4)), jnp.zeros(N), key,
         )  # fmt: skip
-        carry, (done, ret) = jax.lax.scan(step, carry, jnp.arange(cfg.total_steps))
+        # (cast: jax's stubs for scan cannot match a tuple of outputs against the step's signature)
+        scanned: tuple[_Carry, tuple[jax.Array, jax.Array]] = jax.lax.scan(
+            cast(Any, step), carry, jnp.arange(cfg.total_steps)
+        )
+        carry, (done, ret) = scanned
         return carry.params, done, ret
 
     return run

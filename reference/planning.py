@@ -243,6 +243,9 @@ def value_iteration(
     """
     if not tol > 0:
         raise ValueError(f"tol must be positive, got {tol!r}")
+    integer = isinstance(max_iterations, int | np.integer) and not isinstance(max_iterations, bool)
+    if not integer or max_iterations < 1:
+        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
     gamma = mdp.gamma
     V = np.zeros(mdp.n_states) if V0 is None else check_values(mdp, V0, "V0").copy()
     threshold = tol if gamma == 1.0 else _discounted_threshold(tol, gamma, "value_iteration")

@@ -120,6 +120,13 @@ def test_non_positive_tolerance_is_refused(tol) -> None:
         ref.iterative_policy_evaluation(mdp, np.zeros(3, dtype=int), tol=tol)
 
 
+@pytest.mark.parametrize("n", [0, -1, 2.5, True])
+def test_value_iteration_needs_a_positive_number_of_sweeps(n) -> None:
+    # max_iterations=0 once raised IndexError (the residual of no sweep)
+    with pytest.raises(ValueError, match="max_iterations must be a positive integer"):
+        ref.value_iteration(TabularMDP(*small_mdp(), 0.9), max_iterations=n)
+
+
 # ------------------------------------------------------------------ inputs never modified
 def test_inputs_are_never_modified_and_the_model_is_read_only() -> None:
     P, R = small_mdp()
