@@ -272,6 +272,31 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
         {"value-iteration-epsilon-optimal", "value-iteration-matches-reference"},
         "is a tuple; expected a PlanningResult",
     ),
+    "bug_ucb1_log_child_count.py": (
+        "ucb1_score",
+        {"ucb1-from-hoeffding", "ucb1-score-matches-reference"},
+        "the radius sqrt(2 ln N(s) / N(s, a))",
+    ),
+    "bug_ucb1_unvisited_divides_by_zero.py": (
+        "ucb1_score",
+        {"ucb1-from-hoeffding", "ucb1-score-matches-reference"},
+        "raised «ZeroDivisionError",
+    ),
+    "bug_puct_without_one_plus.py": (
+        "puct_score",
+        {"puct-score-matches-reference"},
+        "expected (the reference)",
+    ),
+    "bug_mcts_backup_same_sign.py": (
+        "mcts_backup",
+        {"mcts-backup-matches-reference"},
+        "with the return -g (the mover is player 1)",
+    ),
+    "bug_best_action_value_for_visits.py": (
+        "best_action",
+        {"best-action-matches-reference"},
+        "with rule='visits' the move is one of",
+    ),
 }
 
 
@@ -396,6 +421,7 @@ CORRECT = [
     "correct_td_and_bandits.py",
     "correct_learning.py",
     "correct_policy_gradient.py",
+    "correct_mcts.py",
 ]
 
 
@@ -409,7 +435,12 @@ def test_correct_alternatives_get_full_marks(name: str) -> None:
 
 
 def test_the_correct_submissions_cover_every_graded_function() -> None:
-    others = ("correct_td_and_bandits.py", "correct_learning.py", "correct_policy_gradient.py")
+    others = (
+        "correct_td_and_bandits.py",
+        "correct_learning.py",
+        "correct_policy_gradient.py",
+        "correct_mcts.py",
+    )
     elsewhere = {n for name in others for n in defined_functions(SUBMISSIONS / name)}
     tabular = [n for n in GRADED if n not in elsewhere]
     for name in ("correct_vectorized.py", "correct_loops.py"):

@@ -11,6 +11,7 @@ Hints, shown under a failed check, are keyed by "function:check id" or by check 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
@@ -40,6 +41,10 @@ __all__ = [
     "q_output",
     "policy_output",
     "planning_output",
+    "score_output",
+    "backup_output",
+    "action_output",
+    "search_root",
     "selected",
 ]
 
@@ -700,6 +705,267 @@ def _continuous_control_rows() -> list[GradedFunction]:
     ]
 
 
+# ---------------------------------------------------------------------------- Monte Carlo tree search
+def score_output(value: Any, args: dict[str, Any], what: str) -> float:
+    """A selection score: one real number, +inf allowed (UCB1's untried child), never NaN."""
+    arr = _real_array(value, what)
+    if arr.shape != ():
+        raise TheoremViolation(f"{what} has shape {arr.shape}; a score is one number (a float)")
+    score = float(arr)
+    if np.isnan(score):
+        raise TheoremViolation(f"{what} is nan")
+    return score
+
+
+def backup_output(value: Any, args: dict[str, Any], what: str) -> tuple[list[float], list[int]]:
+    """A backed-up path: (values, counts), two sequences as long as the path; the counts integers."""
+    n_edges = len(args["q"])
+    if isinstance(value, Returned) or not isinstance(value, (tuple, list)) or len(value) != 2:
+        kind = value.type_name.strip("<>") if isinstance(value, Returned) else f"{fmt(value)}"
+        raise TheoremViolation(f"{what} is {kind}; expected a pair (values, counts) of lists")
+    q = _finite(np.asarray(_real_array(value[0], f"{what}[0] (the values)"), dtype=float), f"{what}[0]")
+    n = _real_array(value[1], f"{what}[1] (the counts)")
+    for arr, part in ((q, "[0] (the values)"), (n, "[1] (the counts)")):
+        if arr.shape != (n_edges,):
+            raise TheoremViolation(
+                f"{what}{part} has shape {arr.shape}, expected one entry per edge of the path: ({n_edges},)"
+            )
+    if n.dtype.kind not in "iu" and not np.all(np.isfinite(n) & (n == np.round(n))):
+        raise TheoremViolation(f"{what}[1] (the counts) must be whole numbers, got {fmt(n)}")
+    return [float(x) for x in q], [int(x) for x in n]
+
+
+def action_output(value: Any, args: dict[str, Any], what: str) -> int:
+    """A move: an int, one of the root's children's actions."""
+    root = args.get("root")
+    actions = sorted(getattr(root, "children", {}))
+    if isinstance(value, Returned) or isinstance(value, (bool, np.bool_)) or value is None:
+        kind = value.type_name.strip("<>") if isinstance(value, Returned) else repr(value)
+        raise TheoremViolation(f"{what} is {kind}, not an action (an int)")
+    arr = _real_array(value, what)
+    if arr.shape != () or arr.dtype.kind not in "iu":
+        raise TheoremViolation(f"{what} is {fmt(arr)}, not an action (an int)")
+    if int(arr) not in actions:
+        raise TheoremViolation(f"{what} is {int(arr)}, not one of the root's moves {actions}")
+    return int(arr)
+
+
+def _agree_score(name: str) -> Any:
+    """Agreement of a selection score with the reference's: within 1e-9 (1 + |score|), and
+    +inf exactly where the reference's is +inf (an untried child under UCB1)."""
+
+    def check(ex: dict[str, Any], impl: Any) -> None:
+        want = float(getattr(ref, name)(**ex))
+        got = float(getattr(impl, name)(**ex))
+        if math.isinf(want) or math.isinf(got):
+            ok = got == want
+        else:
+            ok = abs(got - want) <= 1e-9 * (1.0 + abs(want))
+        if not ok:
+            args = ", ".join(f"{k}={v!r}" for k, v in ex.items())
+            raise TheoremViolation(f"{name}({args}) returned {got!r}, expected (the reference) {want!r}")
+
+    return check
+
+
+_counts = st.one_of(st.integers(0, 3), st.integers(0, 100), st.integers(0, 10**9))
+
+
+@st.composite
+def _selection_score_args(draw: Any, prior: bool) -> dict[str, Any]:
+    """(q, [prior,] N(s), N(s, a)[, c]) with 0 <= N(s, a) <= N(s): unvisited children, an
+    unvisited parent, N(s) = 1 (ln 1 = 0), equal counts and counts up to 10^9."""
+    n_parent = draw(_counts)
+    n_child = draw(st.one_of(st.just(0), st.just(n_parent), st.integers(0, n_parent)))
+    ex: dict[str, Any] = {"q": draw(st.one_of(st.sampled_from([-1.0, 0.0, 1.0]), st.floats(-1.0, 1.0)))}
+    if prior:
+        ex["prior"] = draw(st.one_of(st.sampled_from([0.0, 1.0]), st.floats(0.0, 1.0)))
+    ex["n_parent"], ex["n_child"] = n_parent, n_child
+    if draw(st.booleans()):
+        ex["c"] = draw(st.one_of(st.just(0.0), st.floats(0.0, 5.0)))
+    return ex
+
+
+@st.composite
+def _backup_args(draw: Any) -> dict[str, Any]:
+    """A path of 1..6 edges: values, counts (fresh edges, large counts), movers (one player,
+    alternating, or any), and a return to player 0."""
+    k = draw(st.integers(1, 6))
+    kind = draw(st.sampled_from(["one player", "alternating", "any"]))
+    if kind == "one player":
+        movers = [0] * k
+    elif kind == "alternating":
+        movers = [i % 2 for i in range(k)]
+    else:
+        movers = draw(st.lists(st.integers(0, 1), min_size=k, max_size=k))
+    return {
+        "q": draw(st.lists(st.floats(-1.0, 1.0), min_size=k, max_size=k)),
+        "n": draw(st.lists(_counts, min_size=k, max_size=k)),
+        "movers": movers,
+        "g": draw(st.one_of(st.sampled_from([-1.0, 0.0, 1.0]), st.floats(-1.0, 1.0))),
+    }
+
+
+def _agree_backup(ex: dict[str, Any], impl: Any) -> None:
+    want_q, want_n = ref.mcts_backup(**ex)
+    got_q, got_n = impl.mcts_backup(ex["q"], ex["n"], ex["movers"], ex["g"])
+    what = f"mcts_backup(q, n, movers, g={ex['g']!r})"
+    if got_n != want_n:
+        raise TheoremViolation(f"{what} returned counts {got_n}, expected (the reference) {want_n}")
+    for i, (got, want) in enumerate(zip(got_q, want_q, strict=True)):
+        if abs(got - want) > 1e-9 * (1.0 + abs(want)):
+            side = "g" if ex["movers"][i] == 0 else "-g (the mover is player 1)"
+            raise TheoremViolation(
+                f"{what} returned values {fmt(got_q)}, expected (the reference) {fmt(want_q)}: edge {i} "
+                f"(N = {ex['n'][i]}, Q = {ex['q'][i]!r}, mover {ex['movers'][i]}) must move to the mean "
+                f"with the return {side}, got {got!r}, expected {want!r}"
+            )
+
+
+def search_root(actions: list[int], N: list[int], Q: list[float]) -> ref.Node:
+    """A searched root (reference.Node) whose children ``actions`` have counts N and values Q;
+    the root's own N is the simulations through it (sum N, plus the one that expanded it)."""
+    root = ref.Node.__new__(ref.Node)
+    root.state, root.to_play, root.mover, root.terminal = (), 0, None, False
+    root.N, root.Q, root.prior, root.untried, root.expanded = int(sum(N)) + 1, 0.0, 1.0, [], True
+    root.children = {}
+    for a, n, q in zip(actions, N, Q, strict=True):
+        kid = ref.Node.__new__(ref.Node)
+        kid.state, kid.to_play, kid.mover, kid.terminal = (a,), 1, 0, False
+        kid.N, kid.Q, kid.prior, kid.untried, kid.expanded = int(n), float(q), 1.0 / len(actions), [], False
+        kid.children = {}
+        root.children[a] = kid
+    return root
+
+
+_QUARTERS = st.sampled_from([-1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0])
+
+
+@st.composite
+def _best_action_args(draw: Any) -> dict[str, Any]:
+    """A root with 1..6 children (actions not always 0..k-1), some unvisited, with ties in N
+    and in Q common, counts up to 10^9; the rule given or left to its default."""
+    k = draw(st.integers(1, 6))
+    actions = sorted(draw(st.sets(st.integers(0, 9), min_size=k, max_size=k)))
+    N = draw(st.lists(st.one_of(st.integers(0, 3), st.integers(0, 10**9)), min_size=k, max_size=k))
+    if max(N) == 0:
+        N[draw(st.integers(0, k - 1))] = draw(st.integers(1, 5))
+    Q = draw(st.lists(st.one_of(_QUARTERS, st.floats(-1.0, 1.0)), min_size=k, max_size=k))
+    ex: dict[str, Any] = {"actions": actions, "N": N, "Q": Q}
+    rule = draw(st.sampled_from([None, "visits", "value"]))
+    if rule is not None:
+        ex["rule"] = rule
+    ex["seed"] = draw(st.integers(0, 2**32 - 1))
+    return ex
+
+
+def _agree_best_action(ex: dict[str, Any], impl: Any) -> None:
+    actions, N, Q = ex["actions"], ex["N"], ex["Q"]
+    rule = ex.get("rule", "visits")
+    kwargs = {"rule": ex["rule"]} if "rule" in ex else {}
+    got = impl.best_action(search_root(actions, N, Q), np.random.default_rng(ex["seed"]), **kwargs)
+    if rule == "visits":
+        best = [a for a, n in zip(actions, N, strict=True) if n == max(N)]
+        why = f"the most visited (N = {max(N)})"
+    else:
+        top = max(q for q, n in zip(Q, N, strict=True) if n > 0)
+        best = [a for a, q, n in zip(actions, Q, N, strict=True) if n > 0 and q >= top - 1e-12]
+        why = f"the visited ones of highest Q ({top!r}); an unvisited child's Q means nothing"
+    if got not in best:
+        stats = ", ".join(f"{a}: N = {n}, Q = {q!r}" for a, n, q in zip(actions, N, Q, strict=True))
+        call = f"best_action(root, rng{', rule=' + repr(ex['rule']) if 'rule' in ex else ''})"
+        raise TheoremViolation(
+            f"{call} chose {got}; the root's children are {{{stats}}}, and with rule={rule!r} the "
+            f"move is one of {best}, {why} (ties: any of them)"
+        )
+
+
+@st.composite
+def _hoeffding_args(draw: Any) -> dict[str, Any]:
+    ex: dict[str, Any] = {
+        "n": draw(
+            st.one_of(st.integers(1, 10**6), hnp.arrays(np.int64, (3,), elements=st.integers(1, 1000)))
+        ),
+        "epsilon": draw(st.one_of(st.just(0.0), st.floats(0.0, 3.0))),
+    }
+    if draw(st.booleans()):
+        ex["low"] = draw(st.floats(-3.0, 3.0))
+        ex["high"] = ex["low"] + draw(st.floats(0.1, 4.0))
+    return ex
+
+
+def _mcts_rows() -> list[GradedFunction]:
+    """The graded functions of Monte Carlo tree search: UCB1 and PUCT's scores, the backup and
+    the move chosen after a search (and Hoeffding's bound, which UCB1's theorem uses). The
+    theorems that need a whole search (uct_search, puct_search) do not judge these rows:
+    ``mcts_backup``, ``puct_score`` and ``best_action`` are judged by agreement alone."""
+    return [
+        _array_row(
+            "hoeffding_bound",
+            "exp(-2 n epsilon^2 / (high - low)^2), an array like n and epsilon",
+            r"`hoeffding_bound(n, epsilon, low, high)` equals $e^{-2 n \varepsilon^2 / (b - a)^2}$.",
+            _hoeffding_args(),
+        ),
+        GradedFunction(
+            "ucb1_score",
+            "Q + c sqrt(ln N(s) / N(s, a)), a float (+inf when N(s, a) = 0)",
+            score_output,
+            _agreement(
+                "ucb1_score",
+                r"`ucb1_score(q, n_parent, n_child, c)` equals $Q + c\sqrt{\ln N(s) / N(s, a)}$ "
+                r"within $10^{-9}(1 + |\text{score}|)$, and $+\infty$ for an unvisited child "
+                r"($N(s, a) = 0$, also when $N(s) = 0$), for counts up to $10^9$.",
+                _agree_score("ucb1_score"),
+                _selection_score_args(prior=False),
+            ),
+        ),
+        GradedFunction(
+            "puct_score",
+            "Q + c P sqrt(N(s)) / (1 + N(s, a)), a float",
+            score_output,
+            _agreement(
+                "puct_score",
+                r"`puct_score(q, prior, n_parent, n_child, c)` equals "
+                r"$Q + c P(s, a) \sqrt{N(s)} / (1 + N(s, a))$ within $10^{-9}(1 + |\text{score}|)$: "
+                r"finite for an unvisited child. Judged by agreement alone: its theorem "
+                r"(`puct-with-exact-values`) runs a whole search.",
+                _agree_score("puct_score"),
+                _selection_score_args(prior=True),
+            ),
+        ),
+        GradedFunction(
+            "mcts_backup",
+            "(values, counts): the path's new Q and N, two lists as long as q",
+            backup_output,
+            _agreement(
+                "mcts_backup",
+                r"`mcts_backup(q, n, movers, g)` returns $N_i + 1$ and $Q_i + (G_i - Q_i)/(N_i + 1)$ "
+                r"for every edge, with $G_i = g$ when player 0 chose the edge and $-g$ when player 1 "
+                r"did (within $10^{-9}(1 + |Q|)$), for fresh edges ($N = 0$) and counts up to $10^9$, "
+                r"without modifying its inputs. Judged by agreement alone: its theorem "
+                r"(`mcts-backup-is-mean`) runs a whole search.",
+                _agree_backup,
+                _backup_args(),
+            ),
+        ),
+        GradedFunction(
+            "best_action",
+            "the move to play, an int: one of root.children",
+            action_output,
+            _agreement(
+                "best_action",
+                r"`best_action(root, rng, rule)` returns a most visited child of the root "
+                r'(`rule="visits"`, the default) or a visited child of highest $Q$ '
+                r'(`rule="value"`), any of tied children, on roots of 1 to 6 children with '
+                r"unvisited ones, ties and counts up to $10^9$. Judged by agreement alone: its "
+                r"theorems (`uct-finds-minimax`, `puct-with-exact-values`) run a whole search.",
+                _agree_best_action,
+                _best_action_args(),
+            ),
+        ),
+    ]
+
+
 # ---------------------------------------------------------------------------- whole algorithms
 def _episode_counts(value: Returned, n: int, what: str) -> tuple[np.ndarray, np.ndarray]:
     returns = _finite(
@@ -1029,6 +1295,7 @@ GRADED: dict[str, GradedFunction] = {
         *_learning_rows(),
         *_policy_gradient_rows(),
         *_continuous_control_rows(),
+        *_mcts_rows(),
     ]
 }
 
@@ -1186,6 +1453,28 @@ HINTS.update(
         "gaussian-entropy-matches-reference": "Sum over the last axis of log_std + (1 + log 2 pi) / 2.",
         "soft-value-matches-reference": "alpha * logsumexp(q / alpha) over the last axis: the factor alpha "
         "in front keeps the units of q.",
+    }
+)
+HINTS.update(
+    {
+        "ucb1_score:ucb1-from-hoeffding": "The bonus is c sqrt(ln N(s) / N(s, a)): the log of the parent's "
+        "count N(s) (n_parent), divided by the child's N(s, a) (n_child); an unvisited child "
+        "(n_child = 0) scores math.inf, tested before any division.",
+        "hoeffding_bound:ucb1-from-hoeffding": "exp(-2 n epsilon^2 / (high - low)^2): at epsilon = "
+        "sqrt(2 ln t / n) on [0, 1] it is t^-4.",
+        "hoeffding-inequality": "exp(-2 n epsilon^2 / (high - low)^2): n multiplies the exponent, and the "
+        "width of the range is squared.",
+        "hoeffding-bound-matches-reference": "np.exp(-2 * n * epsilon**2 / (high - low)**2), elementwise.",
+        "ucb1-score-matches-reference": "Return math.inf when n_child = 0 (also when n_parent = 0), else "
+        "q + c * math.sqrt(math.log(n_parent) / n_child): ln of the parent's count, not the child's.",
+        "puct-score-matches-reference": "q + c * prior * math.sqrt(n_parent) / (1 + n_child): the 1 + "
+        "N(s, a) keeps an unvisited child finite and makes every visit shrink its bonus.",
+        "mcts-backup-matches-reference": "For each edge, G_i = g if movers[i] == 0 else -g (zero-sum: "
+        "each edge's Q is the mean return to the player who chose it); N_i + 1 and "
+        "Q_i + (G_i - Q_i) / (N_i + 1), in new lists.",
+        "best-action-matches-reference": 'Compare rule with its values: rule == "visits" picks a child '
+        'of largest N, rule == "value" one of largest Q among the visited children (N > 0); any '
+        "tied child is accepted.",
     }
 )
 for _name in LEARNING_LOOPS:

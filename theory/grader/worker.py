@@ -78,6 +78,14 @@ def encode(x: Any, depth: int = 0) -> Any:
         return ("env", *(encode(f, depth + 1) for f in model))
     if type(x).__name__ in ("ConstantSchedule", "LinearSchedule", "InverseSchedule"):
         return ("schedule", type(x).__name__, encode(dict(vars(x)), depth + 1))
+    if type(x).__name__ == "Node" and hasattr(x, "children") and hasattr(x, "untried"):
+        # A search tree's node (reference.mcts.Node): its statistics and its children, by action.
+        try:
+            kids = [(int(a), encode(c, depth + 1)) for a, c in list(dict(x.children).items())[:1000]]
+            stats = (x.state, x.to_play, x.mover, x.terminal, x.N, x.Q, x.prior, x.untried, x.expanded)
+            return ("node", *(encode(v, depth + 1) for v in stats), kids)
+        except Exception:  # noqa: BLE001 - a look-alike whose attributes are not a node's
+            return ("bad", f"an object of type {type(x).__name__}")
     if type(x).__name__ == "TabularMDP":
         return ("mdp", encode(x.P, depth + 1), encode(x.R, depth + 1), encode(x.gamma, depth + 1))
     if hasattr(x, "tocsr") and hasattr(x, "shape"):
@@ -379,6 +387,7 @@ def _worker_main(req_fd: int, res_fd: int) -> None:  # pragma: no cover - runs i
 
         from reference import TabularMDP, exploration
         from reference.envs import TabularEnv
+        from reference.mcts import Node
     except ImportError as exc:
         last = (str(exc).strip().splitlines() or [type(exc).__name__])[-1][:300]
         send(res_fd, ("setup-error", f"the sandbox user cannot import the grader's packages: {last}", []))
@@ -413,6 +422,13 @@ def _worker_main(req_fd: int, res_fd: int) -> None:  # pragma: no cover - runs i
             return rng
         if tag == "schedule":
             return getattr(exploration, x[1])(**rebuild(x[2]))
+        if tag == "node":
+            node = Node.__new__(Node)
+            slots = ("state", "to_play", "mover", "terminal", "N", "Q", "prior", "untried", "expanded")
+            for slot, v in zip(slots, x[1:10], strict=True):
+                setattr(node, slot, rebuild(v))
+            node.children = {a: rebuild(c) for a, c in x[10]}
+            return node
         if tag in ("list", "tuple"):
             items = [rebuild(v) for v in x[1]]
             return items if tag == "list" else tuple(items)
