@@ -376,11 +376,11 @@ def _discounts(episodes: EpisodeBatch, k: int) -> np.ndarray:
 
 
 def batched_td0(episodes: EpisodeBatch, *, alpha: Any = 0.1, V0: Any = None) -> BatchedPredictionResult:
-    """TD(0) on every run of ``episodes``:
-    V(S_t) <- V(S_t) + alpha [R_{t+1} + gamma V(S_{t+1}) - V(S_t)] after every step.
+    """TD(0) on every run of ``episodes``: after every step,
+    V(S_t) <- V(S_t) + alpha [R_{t+1} + gamma V(S_{t+1}) - V(S_t)].
 
-    Sutton & Barto (2018), equation (6.2). This is :func:`reference.td0_prediction` on rows,
-    replaying the sampled episodes in their order. ``alpha`` is a number, or one per run.
+    Sutton & Barto (2018), equation (6.2): :func:`reference.td0_prediction` on rows,
+    replaying the sampled episodes in their order. ``alpha``: a number, or one per run.
     """
     alpha, V, history = _prediction_setup(episodes, alpha, V0)
     idx = np.arange(episodes.runs)
@@ -388,8 +388,9 @@ def batched_td0(episodes: EpisodeBatch, *, alpha: Any = 0.1, V0: Any = None) -> 
         T, d = episodes.lengths[:, k], _discounts(episodes, k)
         for t in range(int(T.max(initial=0))):
             s, s2 = episodes.states[:, k, t], episodes.states[:, k, t + 1]
-            delta = td_error(V[idx, s], episodes.rewards[:, k, t], d[:, t], V[idx, s2])
-            V[idx, s] += np.where(t < T, alpha * delta, 0.0)  # a run whose episode ended adds 0
+            r = episodes.rewards[:, k, t]
+            delta = td_error(V[idx, s], r, d[:, t], V[idx, s2])
+            V[idx, s] += np.where(t < T, alpha * delta, 0.0)  # 0 once an episode ended
         history[:, k + 1] = V
     return _result(episodes, V, history)
 
