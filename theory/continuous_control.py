@@ -769,7 +769,9 @@ def check_soft_policy_improvement(ex: dict[str, Any], impl: Any) -> None:
     want = (
         (Q == Q.max(axis=1, keepdims=True)) / np.sum(Q == Q.max(axis=1, keepdims=True), axis=1, keepdims=True)
         if alpha == 0
-        else _softmax(Q / alpha, axis=1)
+        # shifted by the row maximum before dividing: Q / alpha itself would round at the scale
+        # of max|Q| / alpha (seen at alpha = 1e-12: 2e-5 off in the probabilities)
+        else _softmax((Q - Q.max(axis=1, keepdims=True)) / alpha, axis=1)
     )
     if _sup(new - want) > 1e-12:
         raise TheoremViolation(
