@@ -28,14 +28,16 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from .bellman import check_values, lookahead, max_over_actions, q_from_v
+from .bellman import check_values, lookahead, max_over_actions
 from .mdp import TabularMDP
 from .planning import (
     MAX_ITERATIONS,
     PlanningResult,
-    _certify_undiscounted,
+    _check_max_iterations,
     _discounted_threshold,
+    _not_converged,
     _raise_if_unbounded,
+    _stop,
     proper_policy,
 )
 
@@ -154,12 +156,7 @@ def fused_value_iteration(
     """
     if not tol > 0:
         raise ValueError(f"tol must be positive, got {tol!r}")
-    if (
-        isinstance(max_iterations, bool)
-        or not isinstance(max_iterations, (int, np.integer))
-        or max_iterations < 1
-    ):
-        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+    _check_max_iterations(max_iterations)
     gamma = mdp.gamma
     V = np.zeros(mdp.n_states) if V0 is None else check_values(mdp, V0, "V0").astype(np.float64, copy=True)
     threshold = tol if gamma == 1.0 else _discounted_threshold(tol, gamma, "fused_value_iteration")
@@ -175,24 +172,10 @@ def fused_value_iteration(
         residuals.append(residual)
         V, V_new = V_new, V  # the old V's memory takes the next sweep
         if residual < threshold or residual == 0.0:
-            Q = q_from_v(mdp, V)
-            policy = np.argmax(Q, axis=1)
-            if gamma == 1.0:
-                certified = _certify_undiscounted(mdp, Q, tol)
-                if certified is None:
-                    if residual == 0.0:
-                        raise ValueError(
-                            "value iteration reached a fixed point of T under gamma = 1 at "
-                            "which no greedy policy terminates; V* is not determined by T here"
-                        )
-                    continue
-                policy, V, Q = certified
-            return PlanningResult(V=V, policy=policy, Q=Q, iterations=k, residuals=np.array(residuals))
-    raise ValueError(
-        f"value iteration did not converge in {max_iterations} sweeps "
-        f"(last residual {residuals[-1]:.3g}, gamma = {gamma}); under gamma = 1 this means "
-        "some policy never reaches an absorbing state while earning nonnegative reward"
-    )
+            result = _stop(mdp, V, residual, tol, residuals)  # value_iteration's own ending
+            if result is not None:
+                return result
+    raise _not_converged(max_iterations, residuals, gamma)
 
 
 def readable_sweep(mdp: TabularMDP, V: Any) -> tuple[np.ndarray, float]:

@@ -243,9 +243,7 @@ def value_iteration(
     """
     if not tol > 0:
         raise ValueError(f"tol must be positive, got {tol!r}")
-    integer = isinstance(max_iterations, int | np.integer) and not isinstance(max_iterations, bool)
-    if not integer or max_iterations < 1:
-        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+    _check_max_iterations(max_iterations)
     gamma = mdp.gamma
     V = np.zeros(mdp.n_states) if V0 is None else check_values(mdp, V0, "V0").copy()
     threshold = tol if gamma == 1.0 else _discounted_threshold(tol, gamma, "value_iteration")
@@ -261,20 +259,42 @@ def value_iteration(
         residuals.append(residual)
         V = V_new
         if residual < threshold or residual == 0.0:
-            Q = q_from_v(mdp, V)
-            policy = np.argmax(Q, axis=1)
-            if gamma == 1.0:
-                certified = _certify_undiscounted(mdp, Q, tol)
-                if certified is None:
-                    if residual == 0.0:
-                        raise ValueError(
-                            "value iteration reached a fixed point of T under gamma = 1 at "
-                            "which no greedy policy terminates; V* is not determined by T here"
-                        )
-                    continue
-                policy, V, Q = certified
-            return PlanningResult(V=V, policy=policy, Q=Q, iterations=k, residuals=np.array(residuals))
-    raise ValueError(
+            result = _stop(mdp, V, residual, tol, residuals)  # None: gamma = 1, not certified yet
+            if result is not None:
+                return result
+    raise _not_converged(max_iterations, residuals, gamma)
+
+
+def _check_max_iterations(max_iterations: Any) -> None:
+    integer = isinstance(max_iterations, int | np.integer) and not isinstance(max_iterations, bool)
+    if not integer or max_iterations < 1:
+        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+
+
+def _stop(
+    mdp: TabularMDP, V: np.ndarray, residual: float, tol: float, residuals: list[float]
+) -> PlanningResult | None:
+    """Value iteration's result once a sweep's residual is below the stopping threshold: V, its
+    greedy policy and Q. Under gamma = 1 only if the greedy policy certifies V = V^pi = V*
+    (``_certify_undiscounted``); None if it does not yet, and a ValueError if it never can
+    (a zero residual: V is a fixed point of T that no greedy policy terminates from)."""
+    Q = q_from_v(mdp, V)
+    policy = np.argmax(Q, axis=1)
+    if mdp.gamma == 1.0:
+        certified = _certify_undiscounted(mdp, Q, tol)
+        if certified is None:
+            if residual == 0.0:
+                raise ValueError(
+                    "value iteration reached a fixed point of T under gamma = 1 at "
+                    "which no greedy policy terminates; V* is not determined by T here"
+                )
+            return None
+        policy, V, Q = certified
+    return PlanningResult(V=V, policy=policy, Q=Q, iterations=len(residuals), residuals=np.array(residuals))
+
+
+def _not_converged(max_iterations: int, residuals: list[float], gamma: float) -> ValueError:
+    return ValueError(
         f"value iteration did not converge in {max_iterations} sweeps "
         f"(last residual {residuals[-1]:.3g}, gamma = {gamma}); under gamma = 1 this means "
         "some policy never reaches an absorbing state while earning nonnegative reward"
