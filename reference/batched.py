@@ -44,7 +44,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from .envs.tabular import TabularEnv
-from .learning import MAX_STEPS, _gamma, _policy_cdf
+from .learning import MAX_STEPS, _common, _policy_cdf
 from .td import (
     double_q_learning_td_error,
     expected_sarsa_target,
@@ -170,12 +170,6 @@ def _positive(n: Any, name: str) -> int:
     return int(n)
 
 
-def _nonnegative(n: Any, name: str) -> int:
-    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 0:
-        raise ValueError(f"{name} must be a nonnegative integer, got {n!r}")
-    return int(n)
-
-
 def _per_run(x: Any, runs: int, name: str, low: float, high: float, open_low: bool) -> np.ndarray:
     """A number, or one number per run, in [low, high] (or (low, high]); as an (R,) array."""
     if isinstance(x, bool) or callable(x):
@@ -190,6 +184,12 @@ def _per_run(x: Any, runs: int, name: str, low: float, high: float, open_low: bo
         interval = f"({low}, {high}]" if open_low else f"[{low}, {high}]"
         raise ValueError(f"{name} must be in {interval}, got {arr[i]!r} for run {i}")
     return arr.copy()
+
+
+def _lambda(lambda_: Any) -> float:
+    if isinstance(lambda_, bool) or not isinstance(lambda_, numbers.Real) or not 0.0 <= float(lambda_) <= 1.0:
+        raise ValueError(f"lambda_ must be in [0, 1], got {lambda_!r}")
+    return float(lambda_)
 
 
 def _alpha(alpha: Any, runs: int) -> np.ndarray:
@@ -281,12 +281,6 @@ def _behaviour(q: np.ndarray, eps: np.ndarray, mask: np.ndarray | None) -> np.nd
     return (1.0 - eps)[:, None] * greedy + (eps[:, None] / mask.sum(axis=1, keepdims=True)) * mask
 
 
-def _check_rng(rng: Any) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    return rng
-
-
 # ---------------------------------------------------------------------------- prediction
 def sample_episodes(
     env: Any,
@@ -308,10 +302,8 @@ def sample_episodes(
     model = _Model(env)
     S, A = model.S, model.A
     cdf_pi = _policy_cdf(policy, S, A)
-    R, K = _positive(runs, "runs"), _nonnegative(n_episodes, "n_episodes")
-    limit = _positive(max_steps, "max_steps")
-    g = _gamma(env, gamma)
-    _check_rng(rng)
+    _, _, g, limit = _common(env, n_episodes, rng, gamma, max_steps)
+    R, K = _positive(runs, "runs"), int(n_episodes)
     lengths = np.zeros((R, K), dtype=np.int64)
     terminated = np.zeros((R, K), dtype=bool)
     returns = np.zeros((R, K))
@@ -496,11 +488,10 @@ def batched_td_lambda(
     """
     if trace not in ("accumulating", "replacing"):
         raise ValueError(f"trace must be 'accumulating' or 'replacing', got {trace!r}")
-    if isinstance(lambda_, bool) or not isinstance(lambda_, numbers.Real) or not 0.0 <= float(lambda_) <= 1.0:
-        raise ValueError(f"lambda_ must be in [0, 1], got {lambda_!r}")
+    lam = _lambda(lambda_)
     alpha, V, history = _prediction_setup(episodes, alpha, V0)
     R, S, idx = episodes.runs, episodes.n_states, np.arange(episodes.runs)
-    decay = episodes.gamma * float(lambda_)
+    decay = episodes.gamma * lam
     for k in range(episodes.n_episodes):
         T, d = episodes.lengths[:, k], _discounts(episodes, k)
         e, dV = np.zeros((R, S)), np.zeros((R, S))
@@ -540,9 +531,7 @@ def batched_lambda_return(
     lambda) V(S_{t+1}) + lambda G^lambda_{t+1}], computed backward from the start-of-episode
     values (Sutton & Barto 2018, equation (12.3) in its recursive form).
     """
-    if isinstance(lambda_, bool) or not isinstance(lambda_, numbers.Real) or not 0.0 <= float(lambda_) <= 1.0:
-        raise ValueError(f"lambda_ must be in [0, 1], got {lambda_!r}")
-    lam = float(lambda_)
+    lam = _lambda(lambda_)
     alpha, V, history = _prediction_setup(episodes, alpha, V0)
     R, idx = episodes.runs, np.arange(episodes.runs)
     for k in range(episodes.n_episodes):
@@ -589,9 +578,8 @@ def _control(
     """
     model = _Model(env)
     S, A = model.S, model.A
-    R, K = _positive(runs, "runs"), _nonnegative(n_episodes, "n_episodes")
-    limit = _positive(max_steps, "max_steps")
-    g, rng = _gamma(env, gamma), _check_rng(rng)
+    _, _, g, limit = _common(env, n_episodes, rng, gamma, max_steps)
+    R, K = _positive(runs, "runs"), int(n_episodes)
     alpha = _alpha(alpha, R)
     eps = _per_run(epsilon, R, "epsilon", 0.0, 1.0, open_low=False)
     double = target == "double_q"
