@@ -34,6 +34,7 @@ __all__ = [
     "double_dqn_targets",
     "huber_loss",
     "huber_grad",
+    "linear_dqn_step",
     "dueling_q",
     "polyak_update",
     "hard_update",
@@ -129,6 +130,89 @@ def huber_grad(delta: Any, kappa: float = 1.0) -> np.ndarray:
     x = real_array(delta, "delta")
     k = _kappa(kappa)
     return np.clip(x, -k, k)
+
+
+def linear_dqn_step(
+    theta: Any,
+    theta_target: Any,
+    phi_tm1: Any,
+    a_tm1: Any,
+    r_t: Any,
+    discount_t: Any,
+    phi_t: Any,
+    alpha: float,
+    *,
+    double: bool = False,
+    kappa: float | None = None,
+    weights: Any = None,
+) -> np.ndarray:
+    """One DQN gradient step for a linear Q, Q(s, a; theta) = phi(s)^T theta[:, a]: the new theta.
+
+    The notes' loss and its gradient (Mnih et al. 2015, Algorithm 1), on a minibatch of B
+    transitions with features ``phi_tm1`` (B, d) and ``phi_t`` (B, d)::
+
+        y_b     = r_b + discount_b max_a phi_t[b]^T theta^-[:, a]          (dqn_targets)
+                  (double: r_b + discount_b phi_t[b]^T theta^-[:, argmax_a phi_t[b]^T theta[:, a]])
+        delta_b = y_b - phi_tm1[b]^T theta[:, a_b]
+        L(theta) = (1/B) sum_b w_b l(delta_b),  l = delta^2 / 2 (or huber_loss with kappa)
+        theta'  = theta - alpha grad L = theta + (alpha / B) sum_b w_b l'(delta_b) phi_tm1[b] e_{a_b}^T
+
+    with y held fixed (the semi-gradient: the target network theta^- = ``theta_target`` is a
+    constant of the step) and l'(delta) = delta, or clip(delta, -kappa, kappa) (:func:`huber_grad`).
+    ``weights`` w (B,) >= 0 are prioritized replay's importance weights (default 1). With
+    one-hot features phi(s) = e_s, theta is the Q table and one step on one transition with
+    theta^- = theta is one Q-learning update (``dqn-is-q-learning``); with the expected
+    transition batch it is relaxed value iteration (``dqn-converges-on-tabular``). Checked by
+    those two and ``gradients-match-finite-differences``. theta is (d, A); a copy is returned.
+    """
+    th = real_array(theta, "theta", ndim=2)
+    tt = real_array(theta_target, "theta_target", ndim=2)
+    if tt.shape != th.shape:
+        raise ValueError(
+            f"theta_target must have the shape of theta {th.shape}, got {tt.shape}"
+        )
+    d_feat, A = th.shape
+    f0 = real_array(phi_tm1, "phi_tm1", ndim=2)
+    f1 = real_array(phi_t, "phi_t", ndim=2)
+    for name, f in (("phi_tm1", f0), ("phi_t", f1)):
+        if f.shape[1] != d_feat:
+            raise ValueError(
+                f"{name} must have shape (B, {d_feat}) for theta of shape {th.shape}, got {f.shape}"
+            )
+    B = f0.shape[0]
+    if f1.shape[0] != B or B == 0:
+        raise ValueError(
+            f"phi_tm1 and phi_t must hold the same B >= 1 rows, got {f0.shape} and {f1.shape}"
+        )
+    a = np.asarray(a_tm1)
+    if a.shape != (B,) or not np.issubdtype(a.dtype, np.integer):
+        raise ValueError(f"a_tm1 must be {B} integer actions, got {a_tm1!r}")
+    if np.any((a < 0) | (a >= A)):
+        raise ValueError(f"a_tm1 has an action outside 0..{A - 1}: {a_tm1!r}")
+    if (
+        isinstance(alpha, bool)
+        or not isinstance(alpha, (int, float, np.integer, np.floating))
+        or not (np.isfinite(alpha) and alpha > 0)
+    ):
+        raise ValueError(f"alpha must be a positive finite number, got {alpha!r}")
+    if weights is None:
+        w = np.ones(B)
+    else:
+        w = real_array(weights, "weights", ndim=1)
+        if w.shape != (B,) or np.any(w < 0):
+            raise ValueError(
+                f"weights must be {B} nonnegative numbers, got {weights!r}"
+            )
+    q_t_target = f1 @ tt
+    if double:
+        y = double_dqn_targets(r_t, discount_t, q_t_target, f1 @ th)
+    else:
+        y = dqn_targets(r_t, discount_t, q_t_target)
+    delta = y - (f0 @ th)[np.arange(B), a]
+    g = delta if kappa is None else huber_grad(delta, kappa)
+    coef = np.zeros((B, A))
+    coef[np.arange(B), a] = alpha * w * g / B
+    return th + f0.T @ coef
 
 
 def dueling_q(v: Any, adv: Any, aggregator: str = "mean") -> np.ndarray:

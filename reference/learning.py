@@ -36,12 +36,13 @@ from __future__ import annotations
 
 import numbers
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 
+from .dqn import linear_dqn_step
 from .exploration import constant_schedule, epsilon_greedy_probs, inverse_schedule
 from .td import (
     accumulating_trace,
@@ -67,6 +68,8 @@ __all__ = [
     "expected_sarsa",
     "q_learning",
     "double_q_learning",
+    "TabularDQNResult",
+    "tabular_dqn",
     "n_step_sarsa",
     "greedy_rollout",
 ]
@@ -803,6 +806,122 @@ def double_q_learning(
     Q_mean = (tables[0] + tables[1]) / 2.0
     return ControlResult(
         Q_mean, np.array(returns, dtype=float), np.array(lengths), np.array(firsts)
+    )
+
+
+@dataclass(frozen=True)
+class TabularDQNResult(ControlResult):
+    """:class:`ControlResult` and ``Q_history`` (n_episodes, S, A): Q after each episode."""
+
+    Q_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "Q_history", _frozen(self.Q_history))
+
+
+def tabular_dqn(
+    env: Any,
+    n_episodes: int,
+    rng: np.random.Generator,
+    *,
+    alpha: float = 0.1,
+    epsilon: float | Schedule = 0.1,
+    gamma: float | None = None,
+    Q0: Any = None,
+    max_steps: int = MAX_STEPS,
+    batch_size: int = 32,
+    buffer_size: int = 10_000,
+    target_every: int = 100,
+    double: bool = False,
+) -> TabularDQNResult:
+    """DQN (Mnih et al. 2015, Algorithm 1; CS229 notes, deep-dive) with one-hot features
+    phi(s) = e_s, so that the parameters are the table Q: every step
+
+        act epsilon-greedily in Q; store (s, a, r, gamma (1 - terminated), s') in a ring
+        buffer of ``buffer_size``; draw ``batch_size`` stored transitions uniformly (with
+        replacement); one :func:`reference.dqn.linear_dqn_step` of size ``alpha`` on them,
+        with targets from the target table Q^- (Double DQN's with ``double``); and every
+        ``target_every`` steps Q^- <- Q.
+
+    Learning starts once ``batch_size`` transitions are stored. With ``batch_size = 1``,
+    ``buffer_size = 1`` and ``target_every = 1`` each step is the Q-learning update of the
+    transition just seen (``dqn-is-q-learning``), so this is :func:`q_learning` with a
+    constant step size. Departure: action masks restrict the behaviour policy, but the
+    targets maximize over every action of s' (``linear_dqn_step`` has no mask), so a masked
+    action's value must not exceed the allowed ones' (it stays at Q0 if never taken).
+    ``Q_history[k]`` is Q after episode k (the book's overestimation figure plots it).
+    """
+    S, A, g, max_steps, _, eps_of, Q = _control_setup(
+        env, n_episodes, rng, gamma, max_steps, 0.5, epsilon, Q0
+    )
+    sizes = {
+        "batch_size": batch_size,
+        "buffer_size": buffer_size,
+        "target_every": target_every,
+    }
+    for name, n in sizes.items():
+        if _count(n, name) < 1:
+            raise ValueError(f"{name} must be at least 1, got {n!r}")
+    if not isinstance(double, (bool, np.bool_)):
+        raise ValueError(f"double must be True or False, got {double!r}")
+    if (
+        isinstance(alpha, bool)
+        or not isinstance(alpha, numbers.Real)
+        or not (np.isfinite(alpha) and alpha > 0)
+    ):
+        raise ValueError(f"alpha must be a positive finite number, got {alpha!r}")
+    eye = np.eye(S)
+    buf = {
+        "s": np.zeros(buffer_size, dtype=np.int64),
+        "a": np.zeros(buffer_size, dtype=np.int64),
+        "r": np.zeros(buffer_size),
+        "d": np.zeros(buffer_size),
+        "s1": np.zeros(buffer_size, dtype=np.int64),
+    }
+    Q_target = Q.copy()
+    stored = steps = 0
+    episodes = _Episodes(env, rng)
+    returns, lengths, firsts, history = [], [], [], []
+    for k in range(int(n_episodes)):
+        eps = float(eps_of(k))
+        s, info = episodes.reset()
+        mask = _mask(info, A)
+        total, t = 0.0, 0
+        while t < max_steps:
+            a = _draw(np.cumsum(_behaviour(Q[s], eps, mask)), rng)
+            if t == 0:
+                firsts.append(a)
+            s_next, r, terminated, truncated, info = episodes.step(a)
+            i = stored % buffer_size
+            for key, x in zip(
+                buf, (s, a, r, g * (1.0 - terminated), s_next), strict=True
+            ):
+                buf[key][i] = x
+            stored += 1
+            if stored >= batch_size:
+                j = rng.integers(min(stored, buffer_size), size=batch_size)
+                Q = linear_dqn_step(
+                    Q, Q_target, eye[buf["s"][j]], buf["a"][j], buf["r"][j], buf["d"][j],
+                    eye[buf["s1"][j]], alpha, double=double,
+                )  # fmt: skip
+            steps += 1
+            if steps % target_every == 0:
+                Q_target = Q.copy()
+            total, t, s, mask = total + r, t + 1, s_next, _mask(info, A)
+            if terminated or truncated:
+                break
+        if t == 0:
+            firsts.append(-1)
+        returns.append(total)
+        lengths.append(t)
+        history.append(Q.copy())
+    return TabularDQNResult(
+        Q,
+        np.array(returns, dtype=float),
+        np.array(lengths),
+        np.array(firsts),
+        np.array(history).reshape(len(history), S, A),
     )
 
 

@@ -260,6 +260,89 @@ def noisy_linear_sigma_ignored(*args: Any) -> np.ndarray:
     return np.asarray(x) @ w + np.asarray(mu_b) + _f(eps_out)
 
 
+# ---------------------------------------------------------------- the DQN step
+def dqn_step_bootstraps_online(
+    theta: Any, theta_target: Any, *args: Any, **kw: Any
+) -> np.ndarray:
+    """BUG: the targets come from the online parameters: the target network is never used."""
+    return ref.linear_dqn_step(theta, theta, *args, **kw)
+
+
+def dqn_step_sums_the_batch(
+    theta: Any, theta_target: Any, phi_tm1: Any, *args: Any, **kw: Any
+) -> np.ndarray:
+    """BUG: the gradient summed over the batch instead of averaged (a step B times too long)."""
+    B = np.asarray(phi_tm1).shape[0]
+    out = ref.linear_dqn_step(theta, theta_target, phi_tm1, *args, **kw)
+    return np.asarray(theta) + B * (out - np.asarray(theta))
+
+
+def dqn_step_ignores_weights(*args: Any, weights: Any = None, **kw: Any) -> np.ndarray:
+    """BUG: prioritized replay's importance weights dropped from the loss."""
+    return ref.linear_dqn_step(*args, **kw)
+
+
+def dqn_step_ignores_kappa(*args: Any, kappa: Any = None, **kw: Any) -> np.ndarray:
+    """BUG: the squared loss's gradient under the Huber loss: the TD error is never clipped."""
+    return ref.linear_dqn_step(*args, **kw)
+
+
+def dqn_step_terminal_bootstraps(
+    theta: Any,
+    theta_target: Any,
+    phi_tm1: Any,
+    a_tm1: Any,
+    r_t: Any,
+    discount_t: Any,
+    *args: Any,
+    **kw: Any,
+) -> np.ndarray:
+    """BUG: every transition bootstraps with gamma, terminated ones included."""
+    d = np.asarray(discount_t, dtype=float)
+    gamma = float(d.max(initial=0.0)) or 0.99
+    return ref.linear_dqn_step(
+        theta, theta_target, phi_tm1, a_tm1, r_t, np.full_like(d, gamma), *args, **kw
+    )
+
+
+def dqn_step_double_selects_with_target(
+    theta: Any, theta_target: Any, *args: Any, double: bool = False, **kw: Any
+) -> np.ndarray:
+    """BUG: Double DQN's action chosen by the target network (plain DQN under its name)."""
+    return ref.linear_dqn_step(theta, theta_target, *args, **kw)
+
+
+def dqn_step_residual_gradient(
+    theta: Any,
+    theta_target: Any,
+    phi_tm1: Any,
+    a_tm1: Any,
+    r_t: Any,
+    discount_t: Any,
+    phi_t: Any,
+    alpha: float,
+    **kw: Any,
+) -> np.ndarray:
+    """BUG: the gradient also flows through the target (the residual gradient), though y is a
+    constant of the step: - gamma_t phi(s') e_{a*} is added to each sample's gradient."""
+    out = ref.linear_dqn_step(
+        theta, theta_target, phi_tm1, a_tm1, r_t, discount_t, phi_t, alpha, **kw
+    )
+    f1, d = np.asarray(phi_t, dtype=float), np.asarray(discount_t, dtype=float)
+    B = f1.shape[0]
+    q_next = f1 @ np.asarray(theta_target, dtype=float)
+    a_star = q_next.argmax(axis=1)
+    f0 = np.asarray(phi_tm1, dtype=float)
+    delta = (
+        np.asarray(r_t, dtype=float)
+        + d * q_next.max(axis=1)
+        - (f0 @ np.asarray(theta, dtype=float))[np.arange(B), np.asarray(a_tm1)]
+    )
+    coef = np.zeros_like(q_next)
+    coef[np.arange(B), a_star] = -alpha * d * delta / B
+    return out + f1.T @ coef
+
+
 MUTANTS = [
     (
         "double-dqn-reduces",
@@ -401,6 +484,56 @@ MUTANTS = [
         "noisy-linear-mean",
         "sigma ignored",
         {"noisy_linear": noisy_linear_sigma_ignored},
+    ),
+    (
+        "dqn-is-q-learning",
+        "sums the batch",
+        {"linear_dqn_step": dqn_step_sums_the_batch},
+    ),
+    (
+        "dqn-is-q-learning",
+        "Huber not clipped",
+        {"linear_dqn_step": dqn_step_ignores_kappa},
+    ),
+    (
+        "dqn-is-q-learning",
+        "terminal states bootstrap",
+        {"linear_dqn_step": dqn_step_terminal_bootstraps},
+    ),
+    (
+        "dqn-is-q-learning",
+        "gradient through the target",
+        {"linear_dqn_step": dqn_step_residual_gradient},
+    ),
+    (
+        "dqn-converges-on-tabular",
+        "no target network",
+        {"linear_dqn_step": dqn_step_bootstraps_online},
+    ),
+    (
+        "dqn-converges-on-tabular",
+        "importance weights dropped",
+        {"linear_dqn_step": dqn_step_ignores_weights},
+    ),
+    (
+        "gradients-match-finite-differences",
+        "sums the batch",
+        {"linear_dqn_step": dqn_step_sums_the_batch},
+    ),
+    (
+        "gradients-match-finite-differences",
+        "importance weights dropped",
+        {"linear_dqn_step": dqn_step_ignores_weights},
+    ),
+    (
+        "gradients-match-finite-differences",
+        "Double DQN selects with the target",
+        {"linear_dqn_step": dqn_step_double_selects_with_target},
+    ),
+    (
+        "gradients-match-finite-differences",
+        "gradient through the target",
+        {"linear_dqn_step": dqn_step_residual_gradient},
     ),
 ]
 

@@ -19,11 +19,13 @@ from hypothesis.extra import numpy as hnp
 
 import reference as ref
 
+from . import oracles
 from ._judging import array as _array
 from ._judging import call, fmt
 from ._judging import sup as _sup
 from .oracles import transitions
 from .registry import TheoremViolation, theorem
+from .strategies import gammas, mdps
 
 NOTES = "CS229 notes, deep-dive on DQN and its variants"
 MNIH = "Mnih et al. (2015), Human-level control through deep reinforcement learning"
@@ -922,3 +924,307 @@ def check_noisy_linear_mean(ex: dict[str, Any], impl: Any) -> None:
         f"the change of y when sigma_w[{i}, {j}] grows by 1",
         " (x_i f(eps_in_i) f(eps_out_j) in column j, 0 elsewhere)",
     )
+
+
+# ---------------------------------------------------------------------------- the DQN step
+@st.composite
+def _one_hot_steps(draw: Any) -> dict[str, Any]:
+    S, A, B = draw(st.integers(1, 6)), draw(st.integers(1, 4)), draw(st.integers(1, 4))
+    ends = draw(hnp.arrays(np.bool_, (B,)))
+    gamma = draw(discounts)
+    return {
+        "Q": draw(_values((S, A))),
+        "s": draw(hnp.arrays(np.int64, (B,), elements=st.integers(0, S - 1))),
+        "a": draw(hnp.arrays(np.int64, (B,), elements=st.integers(0, A - 1))),
+        "r": draw(_values((B,))),
+        "discount": np.where(
+            ends, 0.0, gamma
+        ),  # a terminated transition never bootstraps
+        "s_next": draw(hnp.arrays(np.int64, (B,), elements=st.integers(0, S - 1))),
+        "alpha": draw(st.one_of(st.just(1.0), st.floats(1e-3, 1.0))),
+        "kappa": draw(st.one_of(st.none(), st.floats(1e-2, 1e2))),
+        "double": draw(st.booleans()),
+    }
+
+
+def _step(
+    impl: Any, what: str, theta: np.ndarray, *args: Any, **kwargs: Any
+) -> np.ndarray:
+    return _array(
+        call(impl, "linear_dqn_step", theta.copy(), *args, **kwargs), theta.shape, what
+    )
+
+
+@theorem(
+    id="dqn-is-q-learning",
+    title="With one-hot features, a DQN step is a Q-learning update",
+    statement=r"""
+Let $Q(s, a; \theta) = \phi(s)^\top\theta_{\cdot a}$ with one-hot features $\phi(s) = e_s$, so that
+$\theta$ is the table $Q$. One DQN step, SGD with step size $\alpha$ on
+$L(\theta) = \frac1B\sum_b \tfrac12\delta_b^2$ with the target network synchronized
+($\theta^- = \theta$), on the single transition $(s, a, r, s')$, is the Q-learning update
+$Q(s, a) \leftarrow Q(s, a) + \alpha\,(r + \gamma_t \max_{a'} Q(s', a') - Q(s, a))$ (with
+$\gamma_t = 0$ when the transition terminates), every other entry unchanged; Double DQN's
+target gives the same step. On a batch of $B$ transitions the step adds
+$\frac{\alpha}{B}\delta_b$ at $(s_b, a_b)$ for each $b$, every $\delta_b$ computed from the
+same $Q$; with the Huber loss $\delta_b$ is replaced by $\operatorname{clip}(\delta_b, -\kappa, \kappa)$.
+""",
+    source=f"{NOTES} (the DQN loss and its gradient; Q-learning); {MNIH}, Algorithm 1; Watkins (1989)",
+    uses=("linear_dqn_step",),
+    strategy=_one_hot_steps(),
+    chapter="dqn",
+)
+def check_dqn_is_q_learning(ex: dict[str, Any], impl: Any) -> None:
+    Q, s, a, r, d, s1 = ex["Q"], ex["s"], ex["a"], ex["r"], ex["discount"], ex["s_next"]
+    alpha, kappa, double = ex["alpha"], ex["kappa"], ex["double"]
+    S, A = Q.shape
+    B = s.shape[0]
+    eye = np.eye(S)
+    scale = _sup(Q) + _sup(r)
+
+    def clipped(delta: np.ndarray) -> np.ndarray:
+        return delta if kappa is None else np.clip(delta, -kappa, kappa)
+
+    delta = r + d * Q[s1].max(axis=1) - Q[s, a]
+    # one transition: the Q-learning update of entry (s_0, a_0)
+    want = Q.copy()
+    want[s[0], a[0]] += alpha * clipped(delta[:1])[0]
+    kw = {"double": double, "kappa": kappa}
+    got = _step(
+        impl,
+        "linear_dqn_step",
+        Q,
+        Q.copy(),
+        eye[s[:1]],
+        a[:1].copy(),
+        r[:1].copy(),
+        d[:1].copy(),
+        eye[s1[:1]],
+        alpha,
+        **kw,
+    )
+    context = (
+        f" for the transition (s, a, r, gamma_t, s') = ({s[0]}, {a[0]}, {r[0]!r}, {d[0]!r}, "
+        f"{s1[0]}), Q = {fmt(Q)}, alpha = {alpha!r}, kappa = {kappa!r}, double = {double}"
+    )
+    _close(got, want, scale, "linear_dqn_step with one-hot features", context)
+    # the whole batch: (alpha / B) delta_b added at (s_b, a_b), all from the same Q
+    want = Q.copy()
+    np.add.at(want, (s, a), alpha * clipped(delta) / B)
+    got = _step(
+        impl,
+        "linear_dqn_step",
+        Q,
+        Q.copy(),
+        eye[s],
+        a.copy(),
+        r.copy(),
+        d.copy(),
+        eye[s1],
+        alpha,
+        **kw,
+    )
+    _close(
+        got,
+        want,
+        scale,
+        f"linear_dqn_step on a batch of {B} one-hot transitions",
+        f" (s = {fmt(s)}, a = {fmt(a)}, r = {fmt(r)}, gamma_t = {fmt(d)}, s' = {fmt(s1)}, "
+        f"Q = {fmt(Q)}, alpha = {alpha!r}, kappa = {kappa!r}, double = {double})",
+    )
+
+
+@st.composite
+def _tabular_dqn(draw: Any) -> dict[str, Any]:
+    mdp = draw(mdps(max_states=5, max_actions=3, gamma=gammas(0.9), absorbing=True))
+    return {
+        "mdp": mdp,
+        "Q0": draw(_values((mdp.n_states, mdp.n_actions), bound=100.0)),
+        "alpha": draw(st.one_of(st.just(1.0), st.floats(0.05, 1.0))),
+        "period": draw(st.integers(1, 6)),
+    }
+
+
+#: Target periods that ``dqn-converges-on-tabular`` runs.
+TABULAR_DQN_PERIODS = 12
+
+
+@theorem(
+    id="dqn-converges-on-tabular",
+    title="Tabular DQN on the expected replay is relaxed value iteration, and converges to Q*",
+    statement=r"""
+Take one-hot features (so $\theta$ is the table $Q$), a replay buffer holding every transition
+$(s, a, s')$ of a finite MDP with $\gamma < 1$, weighted by $w = B\,P(s' \mid s, a)$ (so the
+loss is the expected one), full-batch DQN steps of size $\alpha \in (0, 1]$, and the target
+network copied every $C$ steps. Then each target period maps $Q_k$ to
+$Q_{k+1} = (1 - c)\,TQ_k + c\,Q_k$ with $c = (1 - \alpha)^C$ and $T$ the Bellman optimality
+operator, exactly; hence
+$\|Q_{k+1} - Q^*\|_\infty \le \rho\,\|Q_k - Q^*\|_\infty$ with $\rho = 1 - (1 - c)(1 - \gamma) < 1$,
+and $Q_k \to Q^*$ from any $Q_0$. $Q^*$ is the independent oracle's (brute force over
+deterministic policies, or a linear program).
+""",
+    source=f"{NOTES} (DQN's target network; value iteration); {MNIH}, Algorithm 1; "
+    "Bertsekas and Tsitsiklis (1996), section 2.2 (contraction of T)",
+    uses=("linear_dqn_step",),
+    strategy=_tabular_dqn(),
+    chapter="dqn",
+)
+def check_dqn_converges_on_tabular(ex: dict[str, Any], impl: Any) -> None:
+    mdp, Q, alpha, C = ex["mdp"], ex["Q0"].copy(), ex["alpha"], ex["period"]
+    S, A, gamma = mdp.n_states, mdp.n_actions, mdp.gamma
+    P, R = transitions(mdp), np.asarray(mdp.R, dtype=float)
+    _, Q_star = oracles.optimal(mdp)
+    # the buffer: every (s, a, s') once, in the order of P's entries
+    s, a, s1 = (
+        x.ravel()
+        for x in np.meshgrid(np.arange(S), np.arange(A), np.arange(S), indexing="ij")
+    )
+    B = s.size
+    eye = np.eye(S)
+    batch = (eye[s], a, R[s, a], np.full(B, gamma), eye[s1], alpha)
+    weights = B * P[s, a, s1]
+    c = (1.0 - alpha) ** C
+    rho = 1.0 - (1.0 - c) * (1.0 - gamma)
+    # scale: |Q_k| <= |Q0| + |R| / (1 - gamma) all along; C <= 6 steps of rounding each period
+    scale = _sup(Q) + _sup(R) / (1.0 - gamma)
+    tol = RTOL * (1.0 + scale)
+    err = float(np.max(np.abs(Q - Q_star)))
+    for k in range(TABULAR_DQN_PERIODS):
+        target = Q.copy()
+        y = R + gamma * np.einsum("sat,t->sa", P, target.max(axis=1))  # T Q_k
+        for _ in range(C):
+            Q = _step(
+                impl,
+                "linear_dqn_step",
+                Q,
+                target.copy(),
+                *batch,
+                weights=weights.copy(),
+            )
+        _close(
+            Q,
+            (1.0 - c) * y + c * target,
+            scale,
+            f"Q after target period {k + 1} (C = {C} steps of alpha = {alpha!r})",
+            f", expected (1 - c) T Q_k + c Q_k with c = {c!r}, for Q_k = {fmt(target)}, "
+            f"R = {fmt(R)}, gamma = {gamma!r}",
+        )
+        new_err = float(np.max(np.abs(Q - Q_star)))
+        if new_err > rho * err + tol:
+            raise TheoremViolation(
+                f"period {k + 1}: ||Q - Q*|| went from {err!r} to {new_err!r}, above rho = {rho!r} "
+                f"times it; Q = {fmt(Q)}, Q* = {fmt(Q_star)}"
+            )
+        err = new_err
+
+
+@st.composite
+def _linear_steps(draw: Any) -> dict[str, Any]:
+    d, A, B = draw(st.integers(1, 4)), draw(st.integers(1, 3)), draw(st.integers(1, 4))
+    feats = st.one_of(
+        st.integers(-1, 1).map(float), st.floats(-2.0, 2.0, allow_subnormal=False)
+    )
+    return {
+        "theta": draw(_values((d, A), bound=10.0)),
+        "theta_target": draw(_values((d, A), bound=10.0)),
+        "phi_tm1": draw(hnp.arrays(np.float64, (B, d), elements=feats)),
+        "phi_t": draw(hnp.arrays(np.float64, (B, d), elements=feats)),
+        "a": draw(hnp.arrays(np.int64, (B,), elements=st.integers(0, A - 1))),
+        "r": draw(_values((B,), bound=10.0)),
+        "discount": draw(hnp.arrays(np.float64, (B,), elements=discounts)),
+        "weights": draw(
+            st.one_of(
+                st.none(), hnp.arrays(np.float64, (B,), elements=st.floats(0.0, 3.0))
+            )
+        ),
+        "alpha": draw(st.one_of(st.just(1.0), st.floats(1e-3, 1.0))),
+        "kappa": draw(st.one_of(st.none(), st.floats(0.1, 10.0))),
+        "double": draw(st.booleans()),
+    }
+
+
+@theorem(
+    id="gradients-match-finite-differences",
+    title="The DQN step is minus alpha times the loss's gradient",
+    statement=r"""
+For a linear $Q(s, a; \theta) = \phi(s)^\top\theta_{\cdot a}$ and any features, actions,
+rewards, discounts, importance weights $w_b \ge 0$, step size $\alpha$ and loss
+$\ell \in \{\tfrac12\delta^2, L_\kappa\}$, the step of `linear_dqn_step` is
+$\theta' - \theta = -\alpha\nabla_\theta L(\theta)$ with
+$L(\theta) = \frac1B\sum_b w_b\,\ell(y_b - \phi(s_b)^\top\theta_{\cdot a_b})$ and the targets $y_b$
+held fixed (computed from the target network $\theta^-$, and for Double DQN with the greedy
+actions of $\theta$): each partial derivative agrees with a central difference of $L$.
+The jitted losses of the deep agents are checked the same way in float64 with `jax.grad`
+(`tests/test_gradients.py`).
+""",
+    source=f"{NOTES} (the DQN loss and its gradient); {MNIH}, Algorithm 1 and Methods",
+    uses=("linear_dqn_step",),
+    strategy=_linear_steps(),
+    chapter="dqn",
+)
+def check_gradients_match_finite_differences(ex: dict[str, Any], impl: Any) -> None:
+    th, tt, f0, f1 = ex["theta"], ex["theta_target"], ex["phi_tm1"], ex["phi_t"]
+    a, r, disc, w = ex["a"], ex["r"], ex["discount"], ex["weights"]
+    alpha, kappa, double = ex["alpha"], ex["kappa"], ex["double"]
+    B = f0.shape[0]
+    ww = np.ones(B) if w is None else w
+    q_next = f1 @ tt
+    if double:
+        best = np.argmax(f1 @ th, axis=1)
+        y = r + disc * q_next[np.arange(B), best]
+    else:
+        y = r + disc * q_next.max(axis=1)
+
+    def loss(theta: np.ndarray) -> float:
+        delta = y - (f0 @ theta)[np.arange(B), a]
+        if kappa is None:
+            ell = 0.5 * delta**2
+        else:
+            ell = np.where(
+                np.abs(delta) <= kappa,
+                0.5 * delta**2,
+                kappa * (np.abs(delta) - 0.5 * kappa),
+            )
+        return float(np.sum(ww * ell) / B)
+
+    got = _step(
+        impl,
+        "linear_dqn_step",
+        th,
+        tt.copy(),
+        f0.copy(),
+        a.copy(),
+        r.copy(),
+        disc.copy(),
+        f1.copy(),
+        alpha,
+        double=double,
+        kappa=kappa,
+        weights=None if w is None else w.copy(),
+    )
+    step = (got - th) / alpha
+    # Central differences with step h. L is quadratic in each coordinate theta_ia with
+    # curvature M_ia = (1/B) sum_{b: a_b = a} w_b phi_b[i]^2 (squared loss), so the difference
+    # is exact up to rounding; the Huber loss's curvature jumps between 0 and M_ia at a kink,
+    # which bounds the error by M_ia h / 2. Rounding: |L| <= L_max, eps L_max / h per term.
+    h = 1e-5
+    delta0 = y - (f0 @ th)[np.arange(B), a]
+    l_max = float(np.sum(ww * (np.abs(delta0) + 50.0 * h) ** 2) / B)
+    for i in range(th.shape[0]):
+        for j in range(th.shape[1]):
+            e = np.zeros_like(th)
+            e[i, j] = h
+            fd = (loss(th + e) - loss(th - e)) / (2 * h)
+            M = float(np.sum(ww * (a == j) * f0[:, i] ** 2) / B)
+            tol = (
+                (M * h / 2 if kappa is not None else 0.0)
+                + 4e-16 * (1 + l_max) / h
+                + 1e-9
+            )
+            if abs(-step[i, j] - fd) > tol + 1e-9 * abs(fd):
+                raise TheoremViolation(
+                    f"(theta - linear_dqn_step(...))[{i}, {j}] / alpha = {-step[i, j]!r}, but the "
+                    f"central difference of the loss is {fd!r} (tolerance {tol:.3g}); theta = {fmt(th)}, "
+                    f"phi_tm1 = {fmt(f0)}, a = {fmt(a)}, targets y = {fmt(y)}, weights = {fmt(ww)}, "
+                    f"kappa = {kappa!r}"
+                )
