@@ -365,6 +365,16 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
         {"huber-is-clipped-error", "huber-loss-matches-reference"},
         "central difference of huber_loss",
     ),
+    "bug_dqn_step_residual_gradient.py": (
+        "linear_dqn_step",
+        {
+            "dqn-is-q-learning",
+            "dqn-converges-on-tabular",
+            "gradients-match-finite-differences",
+            "linear-dqn-step-matches-reference",
+        },
+        "linear_dqn_step",
+    ),
     "bug_polyak_reversed.py": (
         "polyak_update",
         {"target-updates", "polyak-update-matches-reference"},

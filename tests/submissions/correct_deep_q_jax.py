@@ -98,3 +98,28 @@ def per_weights(probs, beta):
     p = jnp.asarray(probs)
     w = (p.shape[0] * p) ** (-beta)
     return w / w.max()
+
+
+def linear_dqn_step(
+    theta, theta_target, phi_tm1, a_tm1, r_t, discount_t, phi_t, alpha,
+    *, double=False, kappa=None, weights=None,
+):  # fmt: skip
+    # minus alpha times jax.grad of the loss, the targets held fixed by stop_gradient
+    f0, f1 = jnp.asarray(phi_tm1), jnp.asarray(phi_t)
+    a = jnp.asarray(a_tm1)
+    w = jnp.ones(f0.shape[0]) if weights is None else jnp.asarray(weights)
+
+    def loss(th):
+        q_next = f1 @ jnp.asarray(theta_target)
+        if double:
+            best = jnp.argmax(f1 @ th, axis=1)
+            boot = jnp.take_along_axis(q_next, best[:, None], axis=1)[:, 0]
+        else:
+            boot = q_next.max(axis=1)
+        y = jax.lax.stop_gradient(jnp.asarray(r_t) + jnp.asarray(discount_t) * boot)
+        delta = y - jnp.take_along_axis(f0 @ th, a[:, None], axis=1)[:, 0]
+        per = 0.5 * delta**2 if kappa is None else huber_loss(delta, kappa)
+        return jnp.mean(w * per)
+
+    th = jnp.asarray(theta, dtype=jnp.float64)
+    return th - alpha * jax.grad(loss)(th)

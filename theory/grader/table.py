@@ -1234,6 +1234,30 @@ def _per_args(draw: Any, weights: bool = False) -> dict[str, Any]:
     }
 
 
+@st.composite
+def _linear_step_args(draw: Any) -> dict[str, Any]:
+    d, A, B = draw(st.integers(1, 4)), draw(st.integers(1, 3)), draw(st.integers(1, 4))
+    feats = hnp.arrays(np.float64, (B, d), elements=st.floats(-2.0, 2.0, width=32))
+    return {
+        "theta": draw(hnp.arrays(np.float64, (d, A), elements=_reals)),
+        "theta_target": draw(hnp.arrays(np.float64, (d, A), elements=_reals)),
+        "phi_tm1": draw(feats),
+        "a_tm1": draw(hnp.arrays(np.int64, (B,), elements=st.integers(0, A - 1))),
+        "r_t": draw(hnp.arrays(np.float64, (B,), elements=_reals)),
+        "discount_t": draw(hnp.arrays(np.float64, (B,), elements=_discounts)),
+        "phi_t": draw(feats),
+        "alpha": draw(st.sampled_from([1.0, 0.5, 0.1])),
+        "double": draw(st.booleans()),
+        "kappa": draw(st.sampled_from([None, 1.0, 0.5])),
+        "weights": draw(
+            st.one_of(
+                st.none(),
+                hnp.arrays(np.float64, (B,), elements=st.floats(0.0, 2.0, width=32)),
+            )
+        ),
+    }
+
+
 def _deep_q_rows() -> list[GradedFunction]:
     """The graded functions of deep Q-learning: the DQN and Double DQN targets, the Huber loss
     and its gradient, the dueling aggregation, the target-network updates, the C51 projection,
@@ -1266,6 +1290,16 @@ def _deep_q_rows() -> list[GradedFunction]:
             "clip(delta, -kappa, kappa), an array like delta",
             r"`huber_grad(delta, kappa)` equals $\operatorname{clip}(\delta, -\kappa, \kappa)$ elementwise.",
             _huber_args(),
+        ),
+        _array_row(
+            "linear_dqn_step",
+            "the new theta, an array of shape theta.shape",
+            r"`linear_dqn_step(theta, theta_target, phi_tm1, a_tm1, r_t, discount_t, phi_t, alpha)` "
+            r"equals $\theta + \frac{\alpha}{B}\sum_b w_b\,\ell'(\delta_b)\,\phi_{t-1,b}\,e_{a_b}^\top$ "
+            r"with $\delta_b = y_b - \phi_{t-1,b}^\top\theta_{\cdot a_b}$, the targets $y_b$ from "
+            r"`theta_target` (Double DQN's with `double=True`), $\ell' = \delta$ or "
+            r"$\operatorname{clip}(\delta, -\kappa, \kappa)$ with `kappa`, and $w$ = `weights` (default 1).",
+            _linear_step_args(),
         ),
         _array_row(
             "dueling_q",
@@ -1955,6 +1989,20 @@ HINTS.update(
         "best-action-matches-reference": 'Compare rule with its values: rule == "visits" picks a child '
         'of largest N, rule == "value" one of largest Q among the visited children (N > 0); any '
         "tied child is accepted.",
+    }
+)
+HINTS.update(
+    {
+        "dqn-is-q-learning": "With one-hot features theta is the table Q: one transition, theta_target = "
+        "theta, must give Q[s, a] += alpha * (r + discount * max Q[s'] - Q[s, a]); on a batch, "
+        "average the B updates (alpha / B each) computed from the same theta.",
+        "dqn-converges-on-tabular": "The targets come from theta_target, not theta, and each sample's "
+        "term is multiplied by its weight: (alpha / B) sum_b w_b delta_b phi_b e_(a_b).",
+        "gradients-match-finite-differences": "The step is -alpha times the gradient of "
+        "(1/B) sum_b w_b l(y_b - phi_b . theta[:, a_b]) with y held fixed: no gradient through "
+        "the target, and Double DQN's action chosen by theta.",
+        "linear-dqn-step-matches-reference": "theta + (alpha / B) phi_tm1.T @ C, where C[b, a_b] = "
+        "w_b * delta_b (clipped to [-kappa, kappa] with kappa) and zero elsewhere.",
     }
 )
 HINTS.update(
