@@ -195,14 +195,9 @@ def linear_dqn_step(
         or not (np.isfinite(alpha) and alpha > 0)
     ):
         raise ValueError(f"alpha must be a positive finite number, got {alpha!r}")
-    if weights is None:
-        w = np.ones(B)
-    else:
-        w = real_array(weights, "weights", ndim=1)
-        if w.shape != (B,) or np.any(w < 0):
-            raise ValueError(
-                f"weights must be {B} nonnegative numbers, got {weights!r}"
-            )
+    w = np.ones(B) if weights is None else real_array(weights, "weights", ndim=1)
+    if w.shape != (B,) or np.any(w < 0):
+        raise ValueError(f"weights must be {B} nonnegative numbers, got {weights!r}")
     q_t_target = f1 @ tt
     if double:
         y = double_dqn_targets(r_t, discount_t, q_t_target, f1 @ th)
