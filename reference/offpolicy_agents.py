@@ -16,7 +16,20 @@ terminates; its 200-step truncation resets the environment but is not a terminal
 so targets bootstrap through it. Networks are the MLPs of :mod:`reference.nets`; parameters,
 optimizer states, buffer, environment and key are explicit values in the carry, so the same
 seed gives the same run. The run is compiled once per configuration (``functools.lru_cache``).
-Trained actors are evaluated in Gymnasium's own Pendulum-v1 by
+
+The scan runs in chunks of ``eval_every`` steps (one jitted ``lax.scan`` each, called from a
+Python loop, as :func:`reference.pg_agents.train_ppo`'s chunks are; the last chunk may be
+shorter); after each chunk the deterministic policy plays ``eval_episodes`` episodes of the
+jax.numpy Pendulum (:func:`greedy_returns_jax_pendulum`, one jitted, vmapped scan) from start
+states drawn once per seed from a key of their own (``EVAL_STREAM``), the same at every
+evaluation. The evaluation reads the actor and touches nothing else, and each chunk
+continues the last one's carry, so a run is one scan over all the steps cut at the
+evaluations: its trained parameters and training-episode returns do not depend on
+``eval_every`` or ``eval_episodes``, bit for bit, and its first t steps do not depend on
+``total_steps`` (for the same ``buffer_size``; a test pins both). The environment steps and
+training seconds (compilation included, evaluations excluded) of the first evaluation whose
+mean return is at least -200 (``PENDULUM_THRESHOLD``) are the "steps to threshold" and
+"seconds to threshold". Trained actors are evaluated in Gymnasium's own Pendulum-v1 by
 :func:`greedy_returns_gymnasium_pendulum`.
 
 Sources: Lillicrap et al. (2016), "Continuous control with deep reinforcement learning"
@@ -45,6 +58,7 @@ import optax
 
 from . import dqn_jax
 from .envs.jax_envs import (
+    PENDULUM_MAX_STEPS,
     PENDULUM_MAX_TORQUE,
     PendulumState,
     pendulum_reset,
@@ -62,7 +76,10 @@ __all__ = [
     "tanh_log_det_jacobian",
     "tanh_gaussian_log_prob",
     "deterministic_action",
+    "greedy_returns_jax_pendulum",
     "greedy_returns_gymnasium_pendulum",
+    "PENDULUM_THRESHOLD",
+    "EVAL_STREAM",
 ]
 
 OBS, ACT = 3, 1  # Pendulum's observation (cos theta, sin theta, theta_dot) and torque
@@ -71,6 +88,12 @@ LOG_STD_MIN, LOG_STD_MAX = (
     -20.0,
     2.0,
 )  # SAC's clamp of log sigma (Stable-Baselines3, Spinning Up)
+#: The "solved" level of the learning curves: a mean greedy return of at least -200 per
+#: 200-step episode (module docstring; the book explains the choice).
+PENDULUM_THRESHOLD = -200.0
+#: The evaluation's start states come from jax.random.fold_in(jax.random.key(seed), this):
+#: a stream of its own, so that evaluating draws nothing from the training's keys.
+EVAL_STREAM = 0x5EED
 
 
 # --------------------------------------------------------------------------- configurations
@@ -86,7 +109,8 @@ class DDPGConfig:
     smaller networks (two hidden layers of 64 instead of 400 and 300), 1,000 instead of
     10,000 random steps at the start, one gradient step after every environment step
     (the zoo takes 200 after each episode), the batch of 256 of Stable-Baselines3's TD3, and
-    a buffer as long as the run."""
+    a buffer as long as the run. ``eval_every`` and ``eval_episodes`` set the learning
+    curve's evaluations (module docstring); they do not change the training."""
 
     total_steps: int = 20_000
     buffer_size: int = 20_000
@@ -103,6 +127,10 @@ class DDPGConfig:
     # TD3's d: actor and target updates every d-th step (1 for DDPG)
     policy_delay: int = 2
     hidden: tuple[int, ...] = (64, 64)
+    # environment steps between evaluations of the deterministic policy, and the
+    # jax.numpy Pendulum episodes of each
+    eval_every: int = 500
+    eval_episodes: int = 100
 
 
 @dataclass(frozen=True)
@@ -112,7 +140,9 @@ class SACConfig:
     temperature) and Stable-Baselines3's SAC defaults (gamma 0.99, tau 0.005, batch 256, one
     gradient step per environment step, initial temperature 1, target entropy
     -dim(A) = -1), with two hidden layers of 64 instead of 256 and 1,000 instead of 100
-    random steps at the start. ``target_entropy=None`` means -dim(A)."""
+    random steps at the start. ``target_entropy=None`` means -dim(A). ``eval_every`` and
+    ``eval_episodes`` set the learning curve's evaluations (module docstring); they do not
+    change the training."""
 
     total_steps: int = 20_000
     buffer_size: int = 20_000
@@ -126,6 +156,10 @@ class SACConfig:
     init_alpha: float = 1.0
     target_entropy: float | None = None
     hidden: tuple[int, ...] = (64, 64)
+    # environment steps between evaluations of the deterministic policy, and the
+    # jax.numpy Pendulum episodes of each
+    eval_every: int = 500
+    eval_episodes: int = 100
 
 
 class OffPolicyResult(NamedTuple):
@@ -133,8 +167,19 @@ class OffPolicyResult(NamedTuple):
     # the return of each finished training episode, in order
     episode_returns: np.ndarray
     episode_ends: np.ndarray  # the environment step (1-based) at which each ended
-    # wall-clock seconds of the run, compilation included for a new config
+    # wall-clock training seconds of the run (compilation included for a new config,
+    # evaluations excluded): train_seconds[-1]
     seconds: float
+    # environment steps taken at each evaluation: eval_every, 2 eval_every, ..., total_steps
+    steps: np.ndarray
+    # the mean return of the deterministic policy there, over eval_episodes jax.numpy
+    # Pendulum episodes (greedy_returns_jax_pendulum)
+    greedy_returns: np.ndarray
+    # training seconds up to each evaluation (compilation included, evaluations excluded)
+    train_seconds: np.ndarray
+    # steps[i] and train_seconds[i] at the first i with greedy_returns[i] >= -200, or None
+    steps_to_threshold: int | None
+    seconds_to_threshold: float | None
 
 
 def _check(cfg: Any, seed: int) -> None:
@@ -176,7 +221,10 @@ def _check(cfg: Any, seed: int) -> None:
                 raise bad(field, f"an int in [0, total_steps = {cfg.total_steps})")
         elif isinstance(value, bool) or not isinstance(value, (int, float)):
             raise bad(field, "a number")
-        elif field in ("total_steps", "buffer_size", "batch_size", "policy_delay"):
+        elif field in (
+            "total_steps", "buffer_size", "batch_size", "policy_delay", "eval_every",
+            "eval_episodes",
+        ):  # fmt: skip
             if not isinstance(value, int) or value < 1:
                 raise bad(field, "an int >= 1")
         elif not math.isfinite(value):
@@ -229,6 +277,31 @@ def deterministic_action(actor: Params, obs: jax.Array) -> jax.Array:
     return jnp.tanh(mlp(actor, obs)[..., :ACT])
 
 
+@functools.partial(jax.jit, static_argnames=("episodes",))
+def greedy_returns_jax_pendulum(
+    actor: Params, key: jax.Array, episodes: int = 100
+) -> jax.Array:
+    """The returns sum_{t<200} r_t of the deterministic policy, torque
+    2 :func:`deterministic_action` (mu(s) for DDPG / TD3, tanh(mean(s)) for SAC), over
+    ``episodes`` whole 200-step episodes of the jax.numpy Pendulum, episode i starting from
+    ``pendulum_reset(jax.random.split(key, episodes)[i])``, all played at once (vmapped).
+    The jax.numpy twin of :func:`greedy_returns_gymnasium_pendulum`; the learning curves of
+    :func:`train_ddpg` and :func:`train_sac` are its mean."""
+    env, obs = jax.vmap(pendulum_reset)(jax.random.split(key, episodes))
+
+    def step(
+        carry: tuple[PendulumState, jax.Array, jax.Array], _: None
+    ) -> tuple[tuple[PendulumState, jax.Array, jax.Array], None]:
+        env, obs, ret = carry
+        torque = PENDULUM_MAX_TORQUE * deterministic_action(actor, obs)
+        env, nxt, r, _term, _trunc = jax.vmap(pendulum_step)(env, torque)
+        return (env, nxt, ret + r), None
+
+    init = (env, obs, jnp.zeros(episodes))
+    (_, _, ret), _ = jax.lax.scan(step, init, None, length=PENDULUM_MAX_STEPS)
+    return ret
+
+
 def _sac_sample(
     actor: Params, obs: jax.Array, key: jax.Array
 ) -> tuple[jax.Array, jax.Array]:
@@ -278,11 +351,23 @@ Act = Callable[[Any, jax.Array, jax.Array], jax.Array]
 Learn = Callable[[Any, _Buffer, jax.Array, jax.Array], Any]
 
 
-def _compile(cfg: Any, init: Callable[[jax.Array], Any], act: Act, learn: Learn) -> Any:
-    """The whole run as one jitted function of the key: ``init(key)`` the learner, then a
-    ``lax.scan`` of ``cfg.total_steps`` steps, each act (uniformly at random before
+class _Run(NamedTuple):
+    # jitted: the carry before step 0, from the key
+    start: Callable[[jax.Array], _Carry]
+    # jitted, static length: steps t0, ..., t0 + length - 1 -> (carry, (done, ret) per step)
+    chunk: Callable[..., tuple[_Carry, tuple[jax.Array, jax.Array]]]
+
+
+def _compile(
+    cfg: Any, init: Callable[[jax.Array], Any], act: Act, learn: Learn
+) -> _Run:
+    """The run as jitted functions of the key: ``start(key)`` initializes the learner
+    (``init``), the environment and the buffer; ``chunk(carry, t0, length)`` is a
+    ``lax.scan`` of steps t0, ..., t0 + length - 1, each act (uniformly at random before
     ``learning_starts``, then ``act(learner, s, key)``), store, reset at an episode's end,
-    and (from step ``learning_starts`` on) ``learn(learner, minibatch, key, t)``."""
+    and (from step ``learning_starts`` on) ``learn(learner, minibatch, key, t)``. Chunks of
+    lengths summing to ``cfg.total_steps``, each fed the last one's carry, are the one scan
+    over all the steps (``_train``)."""
     N, B = cfg.buffer_size, cfg.batch_size
 
     def step(c: _Carry, t: jax.Array) -> tuple[_Carry, tuple[jax.Array, jax.Array]]:
@@ -316,7 +401,7 @@ def _compile(cfg: Any, init: Callable[[jax.Array], Any], act: Act, learn: Learn)
         )
 
     @jax.jit
-    def run(key: jax.Array) -> tuple[Any, jax.Array, jax.Array]:
+    def start(key: jax.Array) -> _Carry:
         k_init, k_env, key = jax.random.split(key, 3)
         env, obs = pendulum_reset(k_env)
         buf = _Buffer(
@@ -326,24 +411,55 @@ def _compile(cfg: Any, init: Callable[[jax.Array], Any], act: Act, learn: Learn)
             jnp.zeros((N, OBS)),
             jnp.zeros(N),
         )
-        carry = _Carry(init(k_init), env, obs, jnp.zeros(()), buf, key)
+        return _Carry(init(k_init), env, obs, jnp.zeros(()), buf, key)
+
+    @functools.partial(jax.jit, static_argnames=("length",))
+    def chunk(
+        carry: _Carry, t0: jax.Array, length: int
+    ) -> tuple[_Carry, tuple[jax.Array, jax.Array]]:
         # (cast: jax's stubs for scan cannot match a tuple of outputs against the step's signature)
         scanned: tuple[_Carry, tuple[jax.Array, jax.Array]] = jax.lax.scan(
-            cast(Any, step), carry, jnp.arange(cfg.total_steps)
+            cast(Any, step), carry, t0 + jnp.arange(length)
         )
-        carry, (done, ret) = scanned
-        return carry.learner, done, ret
+        return scanned
 
-    return run
+    return _Run(start, chunk)
 
 
-def _train(run: Any, seed: int) -> tuple[Any, np.ndarray, np.ndarray, float]:
-    start = time.perf_counter()
-    learner, done, ret = jax.block_until_ready(run(jax.random.key(seed)))
-    seconds = time.perf_counter() - start
-    done, ret = np.asarray(done), np.asarray(ret)
-    ends = np.flatnonzero(done)
-    return learner, ret[ends], ends + 1, seconds
+def _train(
+    run: _Run, cfg: Any, seed: int
+) -> tuple[Any, np.ndarray, np.ndarray, float, tuple[Any, ...]]:
+    """Run the chunks, timing them, and evaluate the actor after each (module docstring).
+    Returns the learner, the training episodes' returns and ends, the training seconds, and
+    (steps, greedy returns, seconds at each evaluation, steps and seconds to threshold)."""
+    k_eval = jax.random.fold_in(jax.random.key(seed), EVAL_STREAM)
+    t_start = time.perf_counter()
+    carry = jax.block_until_ready(run.start(jax.random.key(seed)))
+    seconds = time.perf_counter() - t_start
+    dones, rets, steps, greedy, secs = [], [], [], [], []
+    for t0 in range(0, cfg.total_steps, cfg.eval_every):
+        length = min(cfg.eval_every, cfg.total_steps - t0)
+        t_start = time.perf_counter()
+        carry, (done, ret) = jax.block_until_ready(
+            run.chunk(carry, jnp.asarray(t0, jnp.int32), length)
+        )
+        seconds += time.perf_counter() - t_start
+        dones.append(np.asarray(done))
+        rets.append(np.asarray(ret))
+        episodes = greedy_returns_jax_pendulum(
+            carry.learner.actor, k_eval, cfg.eval_episodes
+        )
+        steps.append(t0 + length)
+        greedy.append(float(jnp.mean(episodes)))
+        secs.append(seconds)
+    done_all, ret_all = np.concatenate(dones), np.concatenate(rets)
+    ends = np.flatnonzero(done_all)
+    hit = [i for i, g in enumerate(greedy) if g >= PENDULUM_THRESHOLD]
+    curve = (
+        np.array(steps), np.array(greedy), np.array(secs),
+        steps[hit[0]] if hit else None, secs[hit[0]] if hit else None,
+    )  # fmt: skip
+    return carry.learner, ret_all[ends], ends + 1, seconds, curve
 
 
 # --------------------------------------------------------------------------- DDPG and TD3
@@ -359,7 +475,7 @@ class _DDPG(NamedTuple):
 
 
 @functools.lru_cache(maxsize=8)
-def _ddpg_run(cfg: DDPGConfig) -> Any:
+def _ddpg_run(cfg: DDPGConfig) -> _Run:
     opt_a, opt_c = optax.adam(cfg.lr_actor), optax.adam(cfg.lr_critic)
     n_critics = 2 if cfg.td3 else 1
     delay = cfg.policy_delay if cfg.td3 else 1
@@ -435,11 +551,13 @@ def train_ddpg(cfg: DDPGConfig, seed: int) -> OffPolicyResult:
     (whose gradient is the sampled deterministic policy gradient
     grad_phi mu_phi(s) grad_a Q_theta_1(s, a)) and moves the targets,
     theta^- <- (1 - tau) theta^- + tau theta, phi^- <- (1 - tau) phi^- + tau phi. DDPG does
-    both every step. Returns the actor and the learning curve (returns of the finished
-    exploratory training episodes)."""
+    both every step. Returns the actor, the returns of the finished exploratory training
+    episodes, and the learning curve of the deterministic policy mu_phi: the mean return
+    of :func:`greedy_returns_jax_pendulum` every ``cfg.eval_every`` steps, with the steps
+    and seconds to the first mean >= -200 (module docstring)."""
     _check(cfg, seed)
-    ag, returns, ends, seconds = _train(_ddpg_run(cfg), seed)
-    return OffPolicyResult(ag.actor, returns, ends, seconds)
+    ag, returns, ends, seconds, curve = _train(_ddpg_run(cfg), cfg, seed)
+    return OffPolicyResult(ag.actor, returns, ends, seconds, *curve)
 
 
 # --------------------------------------------------------------------------- SAC
@@ -456,7 +574,7 @@ class _SAC(NamedTuple):
 
 
 @functools.lru_cache(maxsize=8)
-def _sac_run(cfg: SACConfig) -> Any:
+def _sac_run(cfg: SACConfig) -> _Run:
     opt_a, opt_c, opt_t = (
         optax.adam(cfg.lr_actor),
         optax.adam(cfg.lr_critic),
@@ -541,11 +659,13 @@ def train_sac(cfg: SACConfig, seed: int) -> OffPolicyResult:
         temperature: -(1/B) sum_b log alpha (log pi(a~|s) + H_target),  H_target = -dim(A),
 
     in that order, and moves the target critics theta_i^- <- (1 - tau) theta_i^- + tau theta_i.
-    Returns the actor and the learning curve (returns of the finished stochastic training
-    episodes)."""
+    Returns the actor, the returns of the finished stochastic training episodes, and the
+    learning curve of the deterministic policy tanh(mu(s)): the mean return of
+    :func:`greedy_returns_jax_pendulum` every ``cfg.eval_every`` steps, with the steps and
+    seconds to the first mean >= -200 (module docstring)."""
     _check(cfg, seed)
-    ag, returns, ends, seconds = _train(_sac_run(cfg), seed)
-    return OffPolicyResult(ag.actor, returns, ends, seconds)
+    ag, returns, ends, seconds, curve = _train(_sac_run(cfg), cfg, seed)
+    return OffPolicyResult(ag.actor, returns, ends, seconds, *curve)
 
 
 # --------------------------------------------------------------------------- evaluation

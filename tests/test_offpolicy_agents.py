@@ -1,7 +1,10 @@
 """The jitted off-policy agents on the jax.numpy Pendulum: the tanh-Gaussian log-density in
 jax.numpy equals the numpy one, bad configurations are refused, a run is deterministic for a
-seed, a short run improves on the initial policy, and the Gymnasium evaluation applies the
-deterministic action of the training code (fast); TD3 and SAC solve Pendulum-v1 (slow).
+seed, a short run improves on the initial policy, the learning curve records the mean return
+of the deterministic policy at each checkpoint (an independent evaluation agrees, and
+evaluating or chunking the run does not change the training), steps to threshold is the
+first checkpoint at or above -200, and the Gymnasium evaluation applies the deterministic
+action of the training code (fast); TD3 and SAC solve Pendulum-v1 (slow).
 
 The slow tests are marked ``slow_deep`` (skipped by the default run; ``pytest -m slow_deep``):
 TD3 (``DDPGConfig()``, ``td3=True``) and SAC (``SACConfig()``), 20,000 environment steps
@@ -37,9 +40,10 @@ from reference.envs.jax_envs import (
     PENDULUM_MAX_STEPS,
     PENDULUM_MAX_TORQUE,
     PendulumState,
+    pendulum_reset,
     pendulum_step,
 )
-from reference.nets import init_mlp
+from reference.nets import init_mlp, mlp
 from reference.offpolicy_agents import (
     DDPGConfig,
     OffPolicyResult,
@@ -117,6 +121,10 @@ def test_tanh_gaussian_log_prob_matches_numpy(
         (DDPGConfig, "td3", 1),
         (DDPGConfig, "hidden", ()),
         (DDPGConfig, "hidden", (64, 0)),
+        (DDPGConfig, "eval_every", 0),
+        (DDPGConfig, "eval_episodes", 2.0),
+        (SACConfig, "eval_every", True),
+        (SACConfig, "eval_episodes", 0),
         (SACConfig, "gamma", -0.1),
         (SACConfig, "tau", 1.5),
         (SACConfig, "lr_alpha", -1e-3),
@@ -274,6 +282,100 @@ def test_the_gymnasium_evaluation_plays_the_training_code_s_action() -> None:
             _, rewards = jax.lax.scan(body, state, None, length=PENDULUM_MAX_STEPS)
             got = float(rewards.sum())
         assert abs(got - want) <= 1e-8 * abs(want), (out, got, want)
+
+
+# --------------------------------------------------------------------------- the learning curve
+
+
+@jax.jit
+def _one_episode(actor: Any, key: jax.Array) -> jax.Array:
+    """An independent evaluation: one 200-step episode of the deterministic policy
+    2 tanh(mlp(actor, s)[0]) from pendulum_reset(key), unbatched (no vmap), written here
+    from the equations rather than with the module's evaluation or deterministic_action."""
+    state, obs = pendulum_reset(key)
+
+    def body(
+        c: tuple[PendulumState, jax.Array], _: None
+    ) -> tuple[tuple[PendulumState, jax.Array], jax.Array]:
+        state, obs = c
+        torque = PENDULUM_MAX_TORQUE * jnp.tanh(mlp(actor, obs)[:1])
+        state, obs, r, _term, _trunc = pendulum_step(state, torque)
+        return (state, obs), r
+
+    _, rewards = jax.lax.scan(body, (state, obs), None, length=PENDULUM_MAX_STEPS)
+    return rewards.sum()
+
+
+def _independent_mean_return(actor: Any, seed: int, episodes: int) -> float:
+    """The mean over the evaluation's start states, which the module docstring fixes:
+    pendulum_reset of split(fold_in(key(seed), EVAL_STREAM), episodes)."""
+    k_eval = jax.random.fold_in(jax.random.key(seed), opa.EVAL_STREAM)
+    keys = jax.random.split(k_eval, episodes)
+    return float(np.mean([float(_one_episode(actor, k)) for k in keys]))
+
+
+@pytest.mark.parametrize("agent", ["sac", "td3", "ddpg"])
+def test_the_last_recorded_greedy_return_is_the_final_actor_s(agent: str) -> None:
+    """The checkpoints are eval_every, 2 eval_every, ..., total_steps, and the last recorded
+    mean return is an independent evaluation of the returned actor over the same 100 start
+    states, to 1e-4 relative (float32: the batched and unbatched products round apart by
+    about 1e-6 relative per episode, measured 2e-6 on -513). The seconds grow with the
+    steps and end at the run's ``seconds``."""
+    cfg, result = SHORT[agent], _short(agent, 0)
+    np.testing.assert_array_equal(
+        result.steps, np.arange(1, 13) * cfg.eval_every
+    )  # 6,000 steps, every 500
+    assert result.greedy_returns.shape == result.train_seconds.shape == (12,)
+    want = _independent_mean_return(result.actor, 0, cfg.eval_episodes)
+    got = result.greedy_returns[-1]
+    assert abs(got - want) <= 1e-4 * abs(want), (got, want)
+    assert np.all(np.diff(result.train_seconds) > 0)
+    assert result.train_seconds[0] > 0 and result.train_seconds[-1] == result.seconds
+
+
+def test_evaluating_and_chunking_do_not_change_the_training() -> None:
+    """TD3's short configuration stopped at 2,500 steps and evaluated every 1,000 (chunks of
+    1,000, 1,000 and 500 steps) is the first 2,500 steps of the 6,000-step run evaluated
+    every 500, bit for bit: its training-episode returns are that run's first ones, and its
+    recorded mean returns at steps 1,000, 2,000 and 2,500 equal that run's at the same
+    steps exactly (the same parameters evaluated on the same start states). A run's first
+    t steps do not depend on total_steps or eval_every (the buffer size is fixed), and the
+    evaluation draws no key from the training. The last one is also an independent
+    evaluation of the returned actor: the recorded return at a step is that of the
+    parameters at that step."""
+    full = _short("td3", 0)
+    cfg = dataclasses.replace(SHORT["td3"], total_steps=2500, eval_every=1000)
+    part = train_ddpg(cfg, 0)
+    np.testing.assert_array_equal(part.steps, [1000, 2000, 2500])
+    at = np.searchsorted(full.steps, part.steps)
+    np.testing.assert_array_equal(part.greedy_returns, full.greedy_returns[at])
+    n = len(part.episode_returns)
+    assert n == 2500 // PENDULUM_MAX_STEPS
+    np.testing.assert_array_equal(part.episode_returns, full.episode_returns[:n])
+    want = _independent_mean_return(part.actor, 0, cfg.eval_episodes)
+    assert abs(part.greedy_returns[-1] - want) <= 1e-4 * abs(want)
+    # the training moved the actor between 2,500 and 6,000 steps (the test is not vacuous)
+    assert not _leaves_equal(part.actor, full.actor)
+
+
+def test_steps_to_threshold_is_the_first_checkpoint_at_or_above_minus_200() -> None:
+    """For each short run (seeds 0 and 1), steps_to_threshold is the first recorded step
+    whose mean return is >= -200 and seconds_to_threshold the training seconds there, or
+    both None if no checkpoint reaches it. Both cases occur among these runs (measured:
+    SAC seed 0 reaches -200 at 5,500 steps, TD3 seed 0 never within 6,000)."""
+    outcomes = set()
+    for agent in ("sac", "td3", "ddpg"):
+        for seed in (0, 1):
+            r = _short(agent, seed)
+            hits = np.flatnonzero(r.greedy_returns >= opa.PENDULUM_THRESHOLD)
+            if hits.size:
+                assert r.steps_to_threshold == r.steps[hits[0]]
+                assert r.seconds_to_threshold == r.train_seconds[hits[0]]
+                assert np.all(r.greedy_returns[: hits[0]] < -200.0)
+            else:
+                assert r.steps_to_threshold is None and r.seconds_to_threshold is None
+            outcomes.add(bool(hits.size))
+    assert outcomes == {True, False}
 
 
 # --------------------------------------------------------------------------- slow: solving Pendulum-v1
