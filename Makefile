@@ -10,7 +10,7 @@ MATHJAX := book/_mathjax/tex-svg-full.js
 BOOK_HTML := book/_build/html/index.html
 PYTEST_ARGS ?=
 
-.PHONY: all book test browser bench check seeds mutate lint clean distclean
+.PHONY: all book test browser bench check ablation seeds mutate lint clean distclean
 
 all: test
 
@@ -49,13 +49,19 @@ test: $(STAMP) $(MATHJAX) browser
 
 # Planning-at-scale benchmark (several minutes; not part of `make test`).
 bench: $(STAMP)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[bench]"
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[bench,deep]"
 	$(BIN)/python tests/bench_planning.py
 	$(BIN)/python tests/bench_learning.py
 	$(BIN)/python tests/bench_mcts.py
+	$(BIN)/python tests/bench_deep.py
 
 check: $(STAMP)
 	$(BIN)/rlref check
+
+# The Rainbow ablation the DQN chapter plots (35 training runs, about 10 minutes; not part of
+# `make test`): rewrites book/data/rainbow_ablation.json (tools/rainbow_ablation.py).
+ablation: $(STAMP)
+	$(BIN)/python -m tools.rainbow_ablation
 
 # Every theorem on the reference and every statistical test (marked `statistical`: each states
 # its false-failure bound) under SEEDS fresh seeds. The default run checks each theorem on its
