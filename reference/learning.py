@@ -901,10 +901,10 @@ def tabular_dqn(
             stored += 1
             if stored >= batch_size:
                 j = rng.integers(min(stored, buffer_size), size=batch_size)
+                batch = (buf["a"][j], buf["r"][j], buf["d"][j], eye[buf["s1"][j]])
                 Q = linear_dqn_step(
-                    Q, Q_target, eye[buf["s"][j]], buf["a"][j], buf["r"][j], buf["d"][j],
-                    eye[buf["s1"][j]], alpha, double=double,
-                )  # fmt: skip
+                    Q, Q_target, eye[buf["s"][j]], *batch, alpha, double=double
+                )
             steps += 1
             if steps % target_every == 0:
                 Q_target = Q.copy()

@@ -386,6 +386,121 @@ def _time_line(name: str, ours: list[Run], base: list[Run], goal: float | None) 
     )
 
 
+def _best_rate(run: Callable[[], Any], work: int, repeat: int = 3) -> float:
+    """work / seconds of the fastest of ``repeat`` calls of ``run`` (compiled before)."""
+    import jax
+
+    jax.block_until_ready(run())
+    best = math.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        jax.block_until_ready(run())
+        best = min(best, time.perf_counter() - start)
+    return work / best
+
+
+def dqn_update_ceiling(updates: int = 2_000) -> float:
+    """Environment steps/s our DQN would reach if its updates were all it did: the rate of
+    ``updates`` jitted Adam steps on ``dqn_agent._loss`` (the agent's own loss, network and
+    batch size), one ``lax.scan`` over fixed random minibatches, times ``train_every`` (one
+    update per that many steps). No acting, no environment, no buffer: an upper bound."""
+    import jax
+    import optax
+
+    from reference import dqn_agent
+
+    cfg = dqn_agent.DQNConfig()
+    params = dqn_agent._init_net(jax.random.key(0), cfg)
+    target = dqn_agent._init_net(jax.random.key(1), cfg)
+    opt = optax.adam(cfg.learning_rate)
+    k = jax.random.split(jax.random.key(2), 3)
+    B = cfg.batch_size
+    batches = (
+        jax.random.normal(k[0], (updates, B, 4)),
+        jax.random.randint(k[1], (updates, B), 0, 2),
+        jax.numpy.ones((updates, B)),
+        jax.random.normal(k[2], (updates, B, 4)),
+        jax.numpy.zeros((updates, B)),
+    )
+
+    @jax.jit
+    def run(params: Any, state: Any) -> Any:
+        def step(c: Any, b: Any) -> Any:
+            p, s = c
+            u, s = opt.update(jax.grad(dqn_agent._loss)(p, target, b, cfg), s, p)
+            return (optax.apply_updates(p, u), s), None
+
+        return jax.lax.scan(step, (params, state), batches)[0]
+
+    state = opt.init(params)
+    return _best_rate(lambda: run(params, state), updates) * cfg.train_every
+
+
+def ppo_update_ceiling(updates: int = 2_000) -> float:
+    """The same bound for PPO: ``updates`` Adam steps (gradient clipped to norm 0.5, as in
+    ``PPOConfig``) on a clipped-surrogate loss of the agent's two networks
+    (``pg_agents._init_nets``, 4-64-64-2 and 4-64-64-1) at its minibatch size (8 x 32 / 4 = 64),
+    times the environment steps per update (8 x 32 steps per 20 epochs x 4 minibatches). The
+    loss is written here, from ``reference.pg_jax``'s pieces, as the agent's is (a closure
+    inside ``pg_agents._ppo``)."""
+    import jax
+    import jax.numpy as jnp
+    import optax
+
+    from reference import pg_agents, pg_jax
+    from reference.nets import mlp
+
+    cfg = pg_agents.PPOConfig()
+    nets = pg_agents._init_nets(jax.random.key(0), cfg.hidden)
+    opt = optax.chain(
+        optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(cfg.lr, eps=1e-5)
+    )
+    batch = cfg.num_envs * cfg.num_steps
+    mb = batch // cfg.minibatches
+    k = jax.random.split(jax.random.key(1), 4)
+    data = (
+        jax.random.normal(k[0], (updates, mb, 4)),
+        jax.random.randint(k[1], (updates, mb), 0, 2),
+        jnp.full((updates, mb), -0.7),
+        jax.random.normal(k[2], (updates, mb)),
+        jax.random.normal(k[3], (updates, mb)),
+    )
+
+    def loss(nets: Any, b: Any) -> Any:
+        pi, v = nets
+        obs, actions, logp_old, adv, targets = b
+        logits = mlp(pi, obs)
+        ratio = jnp.exp(pg_jax.categorical_log_prob(logits, actions) - logp_old)
+        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+        actor = -jnp.mean(pg_jax.ppo_clip_objective(ratio, adv, cfg.clip))
+        critic = 0.5 * jnp.mean((targets - mlp(v, obs)[:, 0]) ** 2)
+        return actor + cfg.value_coef * critic
+
+    @jax.jit
+    def run(nets: Any, state: Any) -> Any:
+        def step(c: Any, b: Any) -> Any:
+            n, s = c
+            u, s = opt.update(jax.grad(loss)(n, b), s, n)
+            return (optax.apply_updates(n, u), s), None
+
+        return jax.lax.scan(step, (nets, state), data)[0]
+
+    state = opt.init(nets)
+    steps_per_update = batch / (cfg.epochs * cfg.minibatches)
+    return _best_rate(lambda: run(nets, state), updates) * steps_per_update
+
+
+def _ceiling_line(
+    name: str, ours: list[Run], base: list[Run], goal: float, ceiling: float
+) -> None:
+    need = goal * _rate(base)
+    print(
+        f"{name} update ceiling: {ceiling:,.0f} steps/s if updates were all it did; ours runs at "
+        f"{_rate(ours) / ceiling:.0%} of it, and {goal:g}x sbx would need {need:,.0f} steps/s, "
+        f"{need / ceiling:.1f}x the ceiling"
+    )
+
+
 def main() -> None:
     import jax
     import torch
@@ -423,6 +538,8 @@ def main() -> None:
     _time_line("DQN", ours_d, sbx_d, GOAL_DQN_TIME)
     _rate_line("PPO", ours_p, sbx_p, GOAL_PPO_RATE)
     _time_line("PPO", ours_p, sbx_p, None)
+    _ceiling_line("DQN", ours_d, sbx_d, GOAL_DQN_RATE, dqn_update_ceiling())
+    _ceiling_line("PPO", ours_p, sbx_p, GOAL_PPO_RATE, ppo_update_ceiling())
     print(f"load average at the end: {_load()}")
     zoo = _rate(ours_d[: len(ZOO_SEEDS)]) / _rate(zoo_d)
     print(
