@@ -1004,7 +1004,7 @@ def check_dqn_is_q_learning(ex: dict[str, Any], impl: Any) -> None:
         **kw,
     )
     context = (
-        f" for the transition (s, a, r, gamma_t, s') = ({s[0]}, {a[0]}, {r[0]!r}, {d[0]!r}, "
+        f" for the transition (s, a, r, gamma_t, s') = ({s[0]}, {a[0]}, {float(r[0])!r}, {float(d[0])!r}, "
         f"{s1[0]}), Q = {fmt(Q)}, alpha = {alpha!r}, kappa = {kappa!r}, double = {double}"
     )
     _close(got, want, scale, "linear_dqn_step with one-hot features", context)
@@ -1223,7 +1223,7 @@ def check_gradients_match_finite_differences(ex: dict[str, Any], impl: Any) -> N
             )
             if abs(-step[i, j] - fd) > tol + 1e-9 * abs(fd):
                 raise TheoremViolation(
-                    f"(theta - linear_dqn_step(...))[{i}, {j}] / alpha = {-step[i, j]!r}, but the "
+                    f"(theta - linear_dqn_step(...))[{i}, {j}] / alpha = {float(-step[i, j])!r}, but the "
                     f"central difference of the loss is {fd!r} (tolerance {tol:.3g}); theta = {fmt(th)}, "
                     f"phi_tm1 = {fmt(f0)}, a = {fmt(a)}, targets y = {fmt(y)}, weights = {fmt(ww)}, "
                     f"kappa = {kappa!r}"
