@@ -852,15 +852,13 @@ def tabular_dqn(
     action's value must not exceed the allowed ones' (it stays at Q0 if never taken).
     ``Q_history[k]`` is Q after episode k (the book's overestimation figure plots it).
     """
-    S, A, g, max_steps, _, eps_of, Q = _control_setup(
-        env, n_episodes, rng, gamma, max_steps, 0.5, epsilon, Q0
-    )
-    sizes = {
-        "batch_size": batch_size,
-        "buffer_size": buffer_size,
-        "target_every": target_every,
-    }
-    for name, n in sizes.items():
+    S, A, g, max_steps = _common(env, n_episodes, rng, gamma, max_steps)
+    eps_of, Q = _schedule(epsilon, "epsilon"), _table(Q0, (S, A), "Q0")
+    for name, n in (
+        ("batch_size", batch_size),
+        ("buffer_size", buffer_size),
+        ("target_every", target_every),
+    ):
         if _count(n, name) < 1:
             raise ValueError(f"{name} must be at least 1, got {n!r}")
     if not isinstance(double, (bool, np.bool_)):
@@ -871,14 +869,9 @@ def tabular_dqn(
         or not (np.isfinite(alpha) and alpha > 0)
     ):
         raise ValueError(f"alpha must be a positive finite number, got {alpha!r}")
-    eye = np.eye(S)
-    buf = {
-        "s": np.zeros(buffer_size, dtype=np.int64),
-        "a": np.zeros(buffer_size, dtype=np.int64),
-        "r": np.zeros(buffer_size),
-        "d": np.zeros(buffer_size),
-        "s1": np.zeros(buffer_size, dtype=np.int64),
-    }
+    eye = np.eye(S)  # row s is phi(s)
+    fields = [("s", "i8"), ("a", "i8"), ("r", "f8"), ("d", "f8"), ("s1", "i8")]
+    buf = np.zeros(buffer_size, dtype=fields)  # (s, a, r, gamma_t, s') in a ring
     Q_target = Q.copy()
     stored = steps = 0
     episodes = _Episodes(env, rng)
@@ -893,18 +886,14 @@ def tabular_dqn(
             if t == 0:
                 firsts.append(a)
             s_next, r, terminated, truncated, info = episodes.step(a)
-            i = stored % buffer_size
-            for key, x in zip(
-                buf, (s, a, r, g * (1.0 - terminated), s_next), strict=True
-            ):
-                buf[key][i] = x
+            buf[stored % buffer_size] = (s, a, r, g * (1.0 - terminated), s_next)
             stored += 1
             if stored >= batch_size:
-                j = rng.integers(min(stored, buffer_size), size=batch_size)
-                batch = (buf["a"][j], buf["r"][j], buf["d"][j], eye[buf["s1"][j]])
+                b = buf[rng.integers(min(stored, buffer_size), size=batch_size)]
                 Q = linear_dqn_step(
-                    Q, Q_target, eye[buf["s"][j]], *batch, alpha, double=double
-                )
+                    Q, Q_target, eye[b["s"]], b["a"], b["r"], b["d"], eye[b["s1"]],
+                    alpha, double=double,
+                )  # fmt: skip
             steps += 1
             if steps % target_every == 0:
                 Q_target = Q.copy()
