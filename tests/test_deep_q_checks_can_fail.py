@@ -343,6 +343,35 @@ def dqn_step_residual_gradient(
     return out + f1.T @ coef
 
 
+# ---------------------------------------------------------------- the tabular DQN loop
+def tabular_dqn_target_never_copied(
+    *args: Any, target_every: int = 100, **kw: Any
+) -> Any:
+    """BUG: the target table is never refreshed (the copy every C steps forgotten)."""
+    return ref.tabular_dqn(*args, target_every=10**9, **kw)
+
+
+def tabular_dqn_no_target(*args: Any, target_every: int = 100, **kw: Any) -> Any:
+    """BUG: the targets come from the online table: the target network is left out."""
+    return ref.tabular_dqn(*args, target_every=1, **kw)
+
+
+def tabular_dqn_history_before_updates(*args: Any, **kw: Any) -> Any:
+    """BUG: Q_history[k] is the table at the start of episode k, not after it."""
+    res = ref.tabular_dqn(*args, **kw)
+    Q0 = kw.get("Q0")
+    start = np.zeros_like(res.Q) if Q0 is None else np.asarray(Q0, dtype=float)
+    shifted = np.concatenate([start[None], res.Q_history[:-1]])
+    return ref.TabularDQNResult(
+        res.Q, res.episode_returns, res.episode_lengths, res.initial_actions, shifted
+    )
+
+
+def tabular_dqn_unit_step(*args: Any, alpha: float = 0.1, **kw: Any) -> Any:
+    """BUG: the step size ignored (alpha = 1: each step overwrites Q(s, a) with its target)."""
+    return ref.tabular_dqn(*args, alpha=1.0, **kw)
+
+
 MUTANTS = [
     (
         "double-dqn-reduces",
@@ -534,6 +563,26 @@ MUTANTS = [
         "gradients-match-finite-differences",
         "gradient through the target",
         {"linear_dqn_step": dqn_step_residual_gradient},
+    ),
+    (
+        "tabular-dqn-is-lagged-q-learning",
+        "target never copied",
+        {"tabular_dqn": tabular_dqn_target_never_copied},
+    ),
+    (
+        "tabular-dqn-is-lagged-q-learning",
+        "no target table",
+        {"tabular_dqn": tabular_dqn_no_target},
+    ),
+    (
+        "tabular-dqn-is-lagged-q-learning",
+        "history recorded before the updates",
+        {"tabular_dqn": tabular_dqn_history_before_updates},
+    ),
+    (
+        "tabular-dqn-is-lagged-q-learning",
+        "step size ignored",
+        {"tabular_dqn": tabular_dqn_unit_step},
     ),
 ]
 

@@ -23,6 +23,7 @@ from . import oracles
 from ._judging import array as _array
 from ._judging import call, fmt
 from ._judging import sup as _sup
+from .learning import _chain, _chain_env, _chain_transitions, _field
 from .oracles import transitions
 from .registry import TheoremViolation, theorem
 from .strategies import gammas, mdps
@@ -1228,3 +1229,71 @@ def check_gradients_match_finite_differences(ex: dict[str, Any], impl: Any) -> N
                     f"phi_tm1 = {fmt(f0)}, a = {fmt(a)}, targets y = {fmt(y)}, weights = {fmt(ww)}, "
                     f"kappa = {kappa!r}"
                 )
+
+
+@st.composite
+def _lagged_chains(draw: Any) -> dict[str, Any]:
+    """A tagged chain of ``theory.learning`` (its episodes can be read back from a result),
+    a constant step size and a target period."""
+    ex = draw(_chain())
+    ex["alpha"] = draw(st.one_of(st.just(1.0), st.floats(0.01, 1.0)))
+    ex["period"] = draw(st.integers(1, 8))
+    return ex
+
+
+#: Episodes that ``tabular-dqn-is-lagged-q-learning`` runs.
+TABULAR_DQN_EPISODES = 40
+
+
+@theorem(
+    id="tabular-dqn-is-lagged-q-learning",
+    title="Tabular DQN with a one-transition buffer is Q-learning with a lagged target",
+    statement=r"""
+Run `tabular_dqn` (DQN with one-hot features) with a replay buffer of one transition,
+minibatches of one, a constant step size $\alpha$ and the target table copied every $C$
+steps. Then after every episode its table is that of Q-learning on the same transitions
+whose bootstrap reads the table as it was at the last copy:
+$Q(s, a) \leftarrow Q(s, a) + \alpha\,(r + \gamma_t \max_{a'} Q^-(s', a') - Q(s, a))$,
+with $\gamma_t = 0$ on the step that ends the episode and $Q^- \leftarrow Q$ after every $C$-th
+step. With $C = 1$ it is Q-learning with a constant step size. The check replays, on small
+random episodic MDPs, the transitions the run made (its rewards are tagged so that each
+episode's reward sum names them) and compares every row of `Q_history`.
+""",
+    source=f"{NOTES}; {MNIH}, Algorithm 1; Sutton & Barto (2018), section 6.5",
+    uses=("tabular_dqn",),
+    strategy=_lagged_chains(),
+    chapter="dqn",
+)
+def check_tabular_dqn_is_lagged_q_learning(ex: dict[str, Any], impl: Any) -> None:
+    env = _chain_env(ex)
+    S, A = env.P.shape[:2]
+    n, alpha, C, gamma = TABULAR_DQN_EPISODES, ex["alpha"], ex["period"], ex["gamma"]
+    what = "tabular_dqn(...)"
+    res = call(
+        impl, "tabular_dqn", env, n, np.random.default_rng(ex["seed"]), alpha=alpha,
+        epsilon=ex["epsilon"], gamma=gamma, Q0=ex["Q0"].copy(), batch_size=1,
+        buffer_size=1, target_every=C,
+    )  # fmt: skip
+    steps = _chain_transitions(ex, env, res, n, what)
+    lengths = np.asarray(_field(res, "episode_lengths", what), dtype=np.int64)
+    history = _array(_field(res, "Q_history", what), (n, S, A), f"{what}.Q_history")
+    Q, target = ex["Q0"].copy(), ex["Q0"].copy()
+    # |Q| stays below max(|Q0|, |r| / (1 - gamma)) <= 10 + 1 / 0.1
+    scale = _sup(ex["Q0"]) + 1.0 / (1.0 - gamma)
+    t = 0
+    for k, T in enumerate(lengths):
+        for s, a, r, s_next, terminated in steps[t : t + T]:
+            boot = 0.0 if terminated else gamma * target[s_next].max()
+            Q[s, a] += alpha * (r + boot - Q[s, a])
+            t += 1
+            if t % C == 0:
+                target = Q.copy()
+        _close(
+            history[k],
+            Q,
+            scale,
+            f"{what}.Q_history[{k}]",
+            f" (Q-learning with the target copied every {C} steps, alpha = {alpha!r}, on the "
+            f"run's transitions {steps[:t][-6:]} ...)",
+        )
+    _close(_array(_field(res, "Q", what), (S, A), f"{what}.Q"), Q, scale, f"{what}.Q")
