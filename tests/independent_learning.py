@@ -324,3 +324,65 @@ def double_q_learning(
     return Control(
         (Q1 + Q2) / 2, np.array(returns), np.array(lengths), np.array(firsts)
     )
+
+
+@dataclass(frozen=True)
+class DQNControl(Control):
+    Q_history: np.ndarray
+
+
+def tabular_dqn(
+    env,
+    n_episodes,
+    rng,
+    *,
+    alpha=0.1,
+    epsilon=0.1,
+    gamma=None,
+    Q0=None,
+    max_steps=10_000,
+    batch_size=32,
+    buffer_size=10_000,
+    target_every=100,
+    double=False,
+):
+    """Mnih et al. (2015), Algorithm 1, on a table: a list as the replay memory, the
+    minibatch drawn with replacement, its mean TD error per entry, ties broken at random."""
+    gamma = env.gamma if gamma is None else gamma
+    eps = _step_size(epsilon)
+    S, A = env.observation_space.n, env.action_space.n
+    Q = np.array(Q0, dtype=float) if Q0 is not None else np.zeros((S, A))
+    Q_minus, memory, steps = Q.copy(), [], 0
+    returns, lengths, firsts, history = [], [], [], []
+    for k in range(n_episodes):
+        s, _ = env.reset(seed=int(rng.integers(2**31)))
+        total, t, done = 0.0, 0, False
+        while not done:
+            a = _explore(Q[s], eps(k), rng)
+            if t == 0:
+                firsts.append(a)
+            s2, r, terminated, truncated, _ = env.step(a)
+            memory.append((s, a, r, 0.0 if terminated else gamma, s2))
+            memory = memory[-buffer_size:]
+            if len(memory) >= batch_size:
+                change = np.zeros((S, A))
+                for i in rng.integers(len(memory), size=batch_size):
+                    bs, ba, br, bd, bs2 = memory[i]
+                    nxt = (
+                        Q_minus[bs2, _argmax(Q[bs2], rng)]
+                        if double
+                        else Q_minus[bs2].max()
+                    )
+                    change[bs, ba] += br + bd * nxt - Q[bs, ba]
+                Q = Q + alpha * change / batch_size
+            steps += 1
+            if steps % target_every == 0:
+                Q_minus = Q.copy()
+            total, t, s = total + r, t + 1, s2
+            done = terminated or truncated or t >= max_steps
+        returns.append(total)
+        lengths.append(t)
+        history.append(Q.copy())
+    return DQNControl(
+        Q, np.array(returns), np.array(lengths), np.array(firsts), np.array(history)
+    )

@@ -34,6 +34,7 @@ LOOP_THEOREMS = [
     "sarsa-converges",
     "double-q-two-estimators",
     "double-q-learning-converges",
+    "tabular-dqn-is-lagged-q-learning",
 ]
 
 

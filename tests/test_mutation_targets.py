@@ -164,3 +164,24 @@ def test_the_theorem_command_passes_on_the_reference_and_records_what_it_calls(
     assert not any(
         source[n - 1].startswith("def linear_schedule(") for n in first_lines
     )
+
+
+def test_input_check_lines_are_the_refusals_only() -> None:
+    """Mutants in these lines are reported apart: the raises and the ifs that end in one
+    (test and body, at any depth), and the docstrings; never the algorithm around them."""
+    source = '''def f(x, n):
+    """Doc."""
+    if n < 1:
+        raise ValueError("n")
+    if x.ndim == 1:
+        if x.size == 0:
+            bad = 0
+            raise ValueError(f"x[{bad}]")
+        y = x * n
+    else:
+        y = x.sum()
+    return y
+'''
+    from tools.mutate.__main__ import input_check_lines
+
+    assert input_check_lines(source) == {2, 3, 4, 6, 7, 8}

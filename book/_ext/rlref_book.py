@@ -27,6 +27,7 @@ from typing import Any
 
 from docutils import nodes
 from docutils.statemachine import StringList
+from input_checks import hidden_lines as _hidden_lines
 from sphinx.application import Sphinx
 from sphinx.directives.code import LiteralInclude
 from sphinx.environment import BuildEnvironment
@@ -94,53 +95,6 @@ class TheoremBox(SphinxDirective):
                     parts.append(nodes.Text(after))
                     child.parent.replace(child, parts)
         return out
-
-
-_VALIDATORS = ("_check", "check_", "_validate", "validate_")
-
-
-def _is_check(stmt: ast.stmt) -> bool:
-    """An input check: ``if ...: raise`` (elif chains of them too), a loop of such checks, or a
-    call of a function named ``_check...`` / ``_validate...`` whose result is not used."""
-    if isinstance(stmt, ast.If):
-        raises = bool(stmt.body) and all(isinstance(s, ast.Raise) for s in stmt.body)
-        return raises and (
-            not stmt.orelse or (len(stmt.orelse) == 1 and _is_check(stmt.orelse[0]))
-        )
-    if isinstance(stmt, ast.For):
-        return not stmt.orelse and all(_is_check(s) for s in stmt.body)
-    if isinstance(stmt, ast.Expr) and isinstance(stmt.value, ast.Call):
-        f = stmt.value.func
-        name = (
-            f.id
-            if isinstance(f, ast.Name)
-            else f.attr
-            if isinstance(f, ast.Attribute)
-            else ""
-        )
-        return name.startswith(_VALIDATORS)
-    return False
-
-
-def _hidden_lines(node: ast.AST) -> list[tuple[int, int]]:
-    """The (first, last) file lines of the docstrings and input checks of a function or class
-    (and of a class's methods): what a listing leaves out to show the algorithm."""
-    spans: list[tuple[int, int]] = []
-    if not isinstance(node, (ast.FunctionDef, ast.ClassDef)):
-        return spans
-    body = node.body
-    first = body[0] if body else None
-    if isinstance(first, ast.Expr) and isinstance(
-        getattr(first.value, "value", None), str
-    ):
-        spans.append((first.lineno, first.end_lineno or first.lineno))
-        body = body[1:]
-    for stmt in body:
-        if isinstance(node, ast.FunctionDef) and _is_check(stmt):
-            spans.append((stmt.lineno, stmt.end_lineno or stmt.lineno))
-        elif isinstance(node, ast.ClassDef) and isinstance(stmt, ast.FunctionDef):
-            spans += _hidden_lines(stmt)
-    return spans
 
 
 def _find(tree: ast.AST, dotted: str) -> ast.AST | None:

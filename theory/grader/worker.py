@@ -36,8 +36,8 @@ import time
 import traceback
 from typing import Any
 
-#: Attributes read off an object a function returns (a PlanningResult, ControlResult or
-#: PredictionResult, or a look-alike).
+#: Attributes read off an object a function returns (a PlanningResult, ControlResult,
+#: TabularDQNResult or PredictionResult, or a look-alike).
 RESULT_FIELDS = (
     "V",
     "policy",
@@ -48,6 +48,7 @@ RESULT_FIELDS = (
     "episode_returns",
     "episode_lengths",
     "initial_actions",
+    "Q_history",
 )
 
 

@@ -57,6 +57,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 from .targets import ROOT, pytest_targets, reference_modules, theorems_for
 
@@ -66,6 +67,26 @@ except ModuleNotFoundError:  # Python 3.10: cosmic-ray depends on toml
     import toml as tomllib  # type: ignore[no-redef]
 
 HERE = Path(__file__).resolve().parent
+
+
+def _load_input_checks() -> Any:
+    """``book/_ext/input_checks.py``, the book listings' finder of input checks, by path."""
+    import importlib.util
+
+    path = ROOT / "book" / "_ext" / "input_checks.py"
+    spec = importlib.util.spec_from_file_location("input_checks", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def input_check_lines(source: str) -> set[int]:
+    """The lines of ``source`` in input checks and docstrings (:func:`_load_input_checks`)."""
+    lines: set[int] = _load_input_checks().input_check_lines(source)
+    return lines
+
+
 BIN = Path(sys.executable).parent
 COPIED = ("reference", "theory", "tests", "tools", "pyproject.toml")
 SUITES = ("theorems", "tests")
@@ -88,6 +109,7 @@ class Mutant:
     output: str = ""
     reason: str = ""  # why it is equivalent
     scope: str = ""  # the top-level function or class of the module the mutant is in
+    in_check: bool = False  # in an input check (``if ...: raise``) or a docstring
 
 
 @dataclass
@@ -311,6 +333,7 @@ def collect(session: Path, tree: Path) -> list[Mutant]:
 
     mutants = []
     scopes: dict[str, list[tuple[int, int, str]]] = {}
+    checks: dict[str, set[int]] = {}
     with use_db(str(session), WorkDB.Mode.open) as db:
         results = dict(db.results)
         for item in db.work_items:
@@ -326,6 +349,10 @@ def collect(session: Path, tree: Path) -> list[Mutant]:
                 (name for first, last, name in scopes[module] if first <= line <= last),
                 "",
             )
+            if module not in checks:
+                checks[module] = input_check_lines(
+                    (tree / module).read_text(encoding="utf-8")
+                )
             mutant = Mutant(
                 spec.module_path.as_posix(),
                 spec.operator_name.removeprefix("core/"),
@@ -334,6 +361,7 @@ def collect(session: Path, tree: Path) -> list[Mutant]:
                 spec.definition_name,
                 "pending",
                 scope=scope,
+                in_check=line in checks[module],
             )
             if res is None:
                 pass
@@ -457,15 +485,46 @@ def report(
             "",
             f"Kill rate of the non-equivalent mutants run: {killed}/{judged} = {total}.",
         ]
+        if suite == "theorems":
+            # the algorithm: outside input checks, in code the theorems call
+            core = [
+                m
+                for r in rows
+                for m in r.mutants
+                if m.outcome in ("killed", "survived")
+                and not m.in_check
+                and m.scope not in r.unreached
+            ]
+            core_killed = sum(m.outcome == "killed" for m in core)
+            core_rate = f"{100 * core_killed / len(core):.1f}%" if core else "-"
+            lines.append(
+                f"Outside the input checks and the code no theorem calls: {core_killed}/{len(core)}"
+                f" = {core_rate}."
+            )
         for r in rows:
             if r.note:
                 lines += ["", f"{r.module}: {r.note}"]
             errors = [m for m in r.mutants if m.outcome == "error"]
             survivors = [m for m in r.mutants if m.outcome == "survived"]
             outside = [m for m in survivors if m.scope in r.unreached]
+            in_checks = [m for m in survivors if m.in_check and m not in outside]
             if survivors:
                 lines += ["", f"### Survivors in {r.module} ({suite})", ""]
-                lines += [describe(m) for m in survivors if m not in outside]
+                lines += [
+                    describe(m)
+                    for m in survivors
+                    if m not in outside and m not in in_checks
+                ]
+            if in_checks and suite == "theorems":
+                lines += [
+                    "",
+                    f"{len(in_checks)} more survive in the input checks of {r.module} "
+                    "(`if ...: raise`, validators), which the tests judge, not the theorems:",
+                    "",
+                ]
+                lines += [describe(m) for m in in_checks]
+            elif in_checks:
+                lines += [describe(m) for m in in_checks]
             if outside:
                 killed_run = sum(
                     m.outcome == "killed" and m.scope not in r.unreached
