@@ -71,13 +71,17 @@ Hyperparameters: rl-baselines3-zoo's for CartPole-v1 for both, as ``DQNConfig`` 
   Gymnasium's step for step, tested), sbx Gymnasium's CartPole-v1 (1 env for DQN, 8 in a
   DummyVecEnv for PPO). Seeds: the same integers; the random streams are of course not.
 
-Measured (2 cores, load average 1-2, one full run of 4 minutes): DQN 5,700 steps/s against
-sbx's 1,460, 3.9x (goal not met); time to 475 3.8 s (median), while sbx's DQN reached 475 on
-none of the 3 seeds in 50,000 steps (goal met in that sense only); PPO 62,600 steps/s against
-6,200, 10.1x (goal not met), time to 475 1.8 s against 5.3 s. DQN's rate is bound by its
-updates (an MLP 4-256-256-2, batch 64, one Adam step per 2 environment steps, in XLA in both):
-with the zoo's burst schedule sbx runs about as fast as ours (the "zoo schedule" row, 1.0x),
-so what ours saves over sbx's ``train_freq=2`` is Python's per-step overhead, not compute.
+Measured (2 cores, nothing else running, one full run of 4 minutes): DQN 9,300 steps/s
+against sbx's 1,490, 6.2x (goal not met); time to 475 2.4 s (median), while sbx's DQN reached
+475 on none of the 3 seeds in 50,000 steps (goal met in that sense only); PPO 69,500 steps/s
+against 6,800, 10.2x (goal not met), time to 475 1.7 s against 4.9 s. Under load (load
+average 1-5) the DQN ratio fell to 3.1-3.9x. Both rates are bound by their updates: the
+"update ceiling" lines time the agents' own updates alone (one jitted ``lax.scan`` of Adam
+steps of the same loss, network and batch, no acting, environment or buffer) and print the
+steps/s that allows: 10,200 for DQN (ours ran at 91% of it) and 74,800 for PPO (93%), while
+the goals need 14,900 (1.5x the ceiling) and 136,000 (1.8x). With the zoo's burst schedule
+sbx's DQN runs at 4,700 steps/s (ours 2.0x): what ours saves over sbx's ``train_freq=2`` is
+mostly Python's per-step overhead, not compute.
 
 Threads: OMP_NUM_THREADS, OPENBLAS_NUM_THREADS and MKL_NUM_THREADS are set to 2 (unless
 already set) before numpy, jax or torch load, torch.set_num_threads(2), and jax runs on its
