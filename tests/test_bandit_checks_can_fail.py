@@ -248,7 +248,38 @@ class EpsilonGreedyFirstMaximizer(ref.EpsilonGreedy):
         )
 
 
+# ---------------------------------------------------------------- the normal posterior
+def gaussian_posterior_precision_subtracted(
+    mean0: Any, var0: Any, noise_var: Any, total: Any, count: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """BUG: the data's precision subtracted from the prior's (a sign slip in 1/v0 + n/s2)."""
+    v = 1.0 / (1.0 / np.asarray(var0, float) - np.asarray(count, float) / noise_var)
+    return v * (
+        np.asarray(mean0, float) / var0 + np.asarray(total, float) / noise_var
+    ), v
+
+
+def gaussian_posterior_mean_unweighted(
+    mean0: Any, var0: Any, noise_var: Any, total: Any, count: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """BUG: the posterior mean as the plain average of the prior mean and the rewards."""
+    _, v = ref.gaussian_posterior(mean0, var0, noise_var, total, count)
+    return (np.asarray(mean0, float) + np.asarray(total, float)) / (
+        1.0 + np.asarray(count, float)
+    ), v
+
+
 MUTANTS = [
+    (
+        "normal-normal-conjugacy",
+        "data precision subtracted",
+        {"gaussian_posterior": gaussian_posterior_precision_subtracted},
+    ),
+    (
+        "normal-normal-conjugacy",
+        "mean not precision-weighted",
+        {"gaussian_posterior": gaussian_posterior_mean_unweighted},
+    ),
     (
         "epsilon-greedy-probabilities",
         "explores only the others",

@@ -18,6 +18,7 @@ import numpy as np
 import scipy.stats
 import sympy
 from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 import reference as ref
 
@@ -951,6 +952,90 @@ def check_beta_bernoulli(ex: dict[str, Any], impl: Any) -> None:
         raise TheoremViolation(
             f"Beta({a_post:.6g}, {b_post:.6g}) is not proportional to prior x likelihood for a = {a}, "
             f"b = {b}, k = {k}, m = {m}: log ratio varies by {np.ptp(log_ratio):.3g} over theta"
+        )
+
+
+@st.composite
+def _normal_examples(draw: Any) -> dict[str, Any]:
+    n = draw(st.integers(0, 60))
+    rewards = draw(
+        hnp.arrays(np.float64, (n,), elements=st.floats(-10.0, 10.0, width=32))
+    )
+    return {
+        "mean0": draw(st.floats(-10.0, 10.0)),
+        "var0": draw(st.floats(0.01, 100.0)),
+        "noise_var": draw(st.floats(0.01, 100.0)),
+        "rewards": rewards,
+    }
+
+
+@theorem(
+    id="normal-normal-conjugacy",
+    title="The normal prior is conjugate to Gaussian rewards of known variance",
+    statement=r"""
+With a $\mathcal N(m_0, v_0)$ prior on an arm's mean $\theta$ and $n$ rewards
+$r_i \sim \mathcal N(\theta, \sigma^2)$ of known variance summing to $s$, the posterior is
+$\mathcal N(m, v)$ with $1/v = 1/v_0 + n/\sigma^2$ and $m = v\,(m_0/v_0 + s/\sigma^2)$: as a
+function of $\theta$, $\log\mathcal N(\theta; m, v) - \log\mathcal N(\theta; m_0, v_0)
+- \sum_i \log\mathcal N(r_i; \theta, \sigma^2)$ is constant (Bayes' rule, checked on a grid of
+$\theta$ with `scipy.stats.norm`), and updating on the rewards one at a time gives the same
+posterior as updating on all of them at once.
+""",
+    source="Russo, Van Roy, Kazerouni, Osband and Wen (2018), A tutorial on Thompson sampling, "
+    "section 4; Bishop (2006), equations (2.141)-(2.142); " + NOTES,
+    uses=("gaussian_posterior",),
+    strategy=_normal_examples(),
+    chapter="bandits",
+)
+def check_normal_normal(ex: dict[str, Any], impl: Any) -> None:
+    m0, v0, s2, r = ex["mean0"], ex["var0"], ex["noise_var"], ex["rewards"]
+    n, total = r.size, float(r.sum())
+
+    def posterior(mean: float, var: float, s: float, count: int) -> tuple[float, float]:
+        out = call(impl, "gaussian_posterior", mean, var, s2, s, count)
+        try:
+            m, v = (float(np.asarray(x)) for x in out)
+        except (TypeError, ValueError) as exc:
+            raise TheoremViolation(
+                f"gaussian_posterior returned {out!r}, not two numbers"
+            ) from exc
+        if not (np.isfinite(m) and v > 0):
+            raise TheoremViolation(
+                f"gaussian_posterior({mean}, {var}, {s2}, {s}, {count}) = ({m}, {v}) is not a normal law"
+            )
+        return m, v
+
+    m, v = posterior(m0, v0, total, n)
+    # Bayes' rule on a grid around the posterior: the log ratio is a quadratic in theta whose
+    # coefficients vanish; its spread over the grid is rounding, a few eps times the terms
+    # (each below (|theta| + 10)^2 n / sigma^2 + theta^2 / v0 in size).
+    grid = m + np.sqrt(v) * np.linspace(-3.0, 3.0, 7)
+    log_lik = scipy.stats.norm.logpdf(r[:, None], grid[None, :], np.sqrt(s2)).sum(
+        axis=0
+    )
+    log_ratio = (
+        scipy.stats.norm.logpdf(grid, m, np.sqrt(v))
+        - scipy.stats.norm.logpdf(grid, m0, np.sqrt(v0))
+        - log_lik
+    )
+    size = float(np.max((np.abs(grid) + 10.0) ** 2)) * (n / s2 + 1.0 / v0 + 1.0 / v)
+    if np.ptp(log_ratio) > 1e-9 * (1.0 + size):
+        raise TheoremViolation(
+            f"N({m:.6g}, {v:.6g}) is not proportional to prior x likelihood for m0 = {m0}, v0 = {v0}, "
+            f"sigma^2 = {s2} and the {n} rewards {fmt(r)}: the log ratio varies by "
+            f"{np.ptp(log_ratio):.3g} over theta"
+        )
+    # one reward at a time
+    mk, vk = m0, v0
+    for x in r:
+        mk, vk = posterior(mk, vk, float(x), 1)
+    if not (
+        abs(mk - m) <= 1e-9 * (1.0 + abs(m) + abs(m0) + float(np.abs(r).max(initial=0)))
+        and abs(vk - v) <= 1e-9 * v
+    ):
+        raise TheoremViolation(
+            f"updating on the {n} rewards {fmt(r)} one at a time gives N({mk!r}, {vk!r}), "
+            f"all at once N({m!r}, {v!r}) (m0 = {m0}, v0 = {v0}, sigma^2 = {s2})"
         )
 
 
