@@ -28,6 +28,7 @@ LOOP_THEOREMS = [
     "mc-sample-average",
     "mc-converges",
     "offline-td-lambda-loop",
+    "online-td-lambda-loop",
     "lambda-return-loop",
     "td-one-is-monte-carlo",
     "q-learning-converges",

@@ -253,7 +253,43 @@ def double_estimate_same_table(q_selector: Any, q_value: Any) -> np.ndarray:
     return q.max(axis=-1)
 
 
+# ---------------------------------------------------------------- online TD(lambda)
+def td_lambda_online_stale(*args: Any, online: bool = True, **kw: Any) -> Any:
+    """BUG: online TD(lambda) computing its TD errors with the values of the episode's start
+    (the values are updated at every step, but delta reads a copy), which sums to offline's."""
+    return ref.td_lambda_prediction(*args, online=False, **kw)
+
+
+def td_lambda_replacing_accumulates(
+    *args: Any, trace: str = "accumulating", **kw: Any
+) -> Any:
+    """BUG: replacing traces that accumulate (the trace option ignored)."""
+    return ref.td_lambda_prediction(*args, trace="accumulating", **kw)
+
+
+def td_lambda_online_without_lambda(
+    env: Any, policy: Any, lambda_: float, *args: Any, **kw: Any
+) -> Any:
+    """BUG: the trace decays by gamma alone (lambda dropped, so lambda = 1 always)."""
+    return ref.td_lambda_prediction(env, policy, 1.0, *args, **kw)
+
+
 MUTANTS = [
+    (
+        "online-td-lambda-loop",
+        "TD errors of the episode's start",
+        {"td_lambda_prediction": td_lambda_online_stale},
+    ),
+    (
+        "online-td-lambda-loop",
+        "replacing traces accumulate",
+        {"td_lambda_prediction": td_lambda_replacing_accumulates},
+    ),
+    (
+        "online-td-lambda-loop",
+        "lambda dropped",
+        {"td_lambda_prediction": td_lambda_online_without_lambda},
+    ),
     (
         "n-step-return-limits",
         "bootstrap one step too far",

@@ -1144,6 +1144,62 @@ def check_offline_td_lambda_loop(ex: dict[str, Any], impl: Any) -> None:
     )
 
 
+@st.composite
+def _ladder_online(draw: Any) -> dict[str, Any]:
+    ex = draw(_ladder_lambda())
+    ex["trace"] = draw(st.sampled_from(["accumulating", "replacing"]))
+    return ex
+
+
+@theorem(
+    id="online-td-lambda-loop",
+    title="Online TD(lambda) updates V at every step with the TD error of the current values",
+    statement=r"""
+Online TD($\lambda$) (`td_lambda_prediction` with `online=True`) makes, at every step $t$ of
+every episode, the update $e \leftarrow \gamma\lambda e + \mathbb 1\{S_t = \cdot\}$ (accumulating
+traces; replacing traces set $e(S_t) = 1$ instead of adding 1),
+$\delta_t = R_{t+1} + \gamma_{t+1} V(S_{t+1}) - V(S_t)$ with the values $V$ *as updated so far*
+($\gamma_T = 0$ at the episode's end), and $V \leftarrow V + \alpha\,\delta_t e$, the trace
+starting at 0 in each episode. The check reads each episode off the result (a ladder, whose
+top state loops, so states recur and a trace matters) and replays these updates from the
+result's own values before the episode.
+""",
+    source=f"{SB}, section 12.2 (semi-gradient TD(lambda), the box) and section 12.3 (replacing traces)",
+    uses=("td_lambda_prediction",),
+    strategy=_ladder_online(),
+    chapter="td-prediction",
+)
+def check_online_td_lambda_loop(ex: dict[str, Any], impl: Any) -> None:
+    env = _ladder_env(ex)
+    S, n, g, lam, alpha = (
+        env.P.shape[0], ex["n_episodes"], ex["gamma"], ex["lambda_"], ex["alpha"],
+    )  # fmt: skip
+    what = f"td_lambda_prediction(..., trace={ex['trace']!r}, online=True)"
+    res = call(
+        impl, "td_lambda_prediction", env, ex["policy"].copy(), lam, n,
+        np.random.default_rng(ex["seed"]), alpha=alpha, gamma=g, V0=ex["V0"].copy(),
+        trace=ex["trace"], online=True,
+    )  # fmt: skip
+    H = _history(res, n, S, what)
+    if not _close(H[0], ex["V0"], _sup(ex["V0"])):
+        raise TheoremViolation(
+            f"{what}.history[0] = {fmt(H[0])} is not V0 = {fmt(ex['V0'])}"
+        )
+    for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n, what)):
+        V, e, T = H[k].copy(), np.zeros(S), rewards.size
+        for t in range(T):
+            e *= g * lam
+            e[states[t]] = 1.0 if ex["trace"] == "replacing" else e[states[t]] + 1.0
+            boot = 0.0 if t == T - 1 else g * V[states[t + 1]]
+            V += alpha * (rewards[t] + boot - V[states[t]]) * e
+        scale = (1.0 + alpha * T / (1.0 - g * lam + 1e-12)) * (_sup(H[k]) + 1.0)
+        if not _close(H[k + 1], V, scale):
+            raise TheoremViolation(
+                f"in episode {k} (states {states.tolist()}) {what} moves V from {fmt(H[k])} to "
+                f"{fmt(H[k + 1])}, but the online TD(lambda) updates give {fmt(V)}"
+            )
+
+
 @theorem(
     id="lambda-return-loop",
     title="The offline lambda-return algorithm in its summed form makes the forward view's updates",
