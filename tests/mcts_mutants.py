@@ -161,3 +161,14 @@ class TicTacToeNoDiagonals(ref.TicTacToe):
             line for line in self._lines if line not in ((0, 4, 8), (2, 4, 6))
         )
         object.__setattr__(self, "_lines", lines)
+
+
+@dataclass(frozen=True)
+class TicTacToeNoAntiDiagonal(ref.TicTacToe):
+    """BUG: the direction (1, -1) mistyped, so the anti-diagonal 2-4-6 never wins."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        # type: ignore[attr-defined]
+        lines = tuple(line for line in self._lines if line != (2, 4, 6))
+        object.__setattr__(self, "_lines", lines)

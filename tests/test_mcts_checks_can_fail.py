@@ -71,6 +71,11 @@ MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
         "diagonals do not win",
         {"TicTacToe": mm.TicTacToeNoDiagonals},
     ),
+    (
+        "negamax-is-exact",
+        "the anti-diagonal does not win",
+        {"TicTacToe": mm.TicTacToeNoAntiDiagonal},
+    ),
 ]
 
 

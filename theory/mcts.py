@@ -87,18 +87,46 @@ def _size(tree: Any) -> int:
     return len(_nodes(tree))
 
 
-_TTT = ref.TicTacToe()
+#: Tic-tac-toe written out here, independently of ``reference.games``: cells 0-8 row by
+#: row, 0 empty, 1 the first player's mark (X), 2 the second's; its eight lines.
+_TTT_LINES = (
+    (0, 1, 2),
+    (3, 4, 5),
+    (6, 7, 8),
+    (0, 3, 6),
+    (1, 4, 7),
+    (2, 5, 8),
+    (0, 4, 8),
+    (2, 4, 6),
+)
+
+
+def _ttt_to_play(state: tuple[int, ...]) -> int:
+    return 0 if state.count(1) == state.count(2) else 1
+
+
+def _ttt_winner(state: tuple[int, ...]) -> int | None:
+    """The player (0 or 1) with three in a line, or None."""
+    for a, b, c in _TTT_LINES:
+        if state[a] and state[a] == state[b] == state[c]:
+            return state[a] - 1
+    return None
+
+
+def _ttt_play(state: tuple[int, ...], cell: int) -> tuple[int, ...]:
+    return state[:cell] + (_ttt_to_play(state) + 1,) + state[cell + 1 :]
 
 
 @cache
 def _ttt_minimax(state: tuple[int, ...]) -> float:
-    """Tic-tac-toe's value for the player to move, by plain memoized minimax on the reference's rules."""
-    game = _TTT
-    if game.is_terminal(state):
-        return game.outcome(state, game.to_play(state))
-    return max(
-        -_ttt_minimax(game.next_state(state, a)) for a in game.legal_actions(state)
-    )
+    """Tic-tac-toe's value for the player to move, by plain memoized minimax on the rules above."""
+    w = _ttt_winner(state)
+    if w is not None:
+        return 1.0 if w == _ttt_to_play(state) else -1.0
+    empty = [i for i, c in enumerate(state) if c == 0]
+    if not empty:
+        return 0.0
+    return max(-_ttt_minimax(_ttt_play(state, i)) for i in empty)
 
 
 # ---------------------------------------------------------------------------- strategies
@@ -604,21 +632,26 @@ def check_negamax(ex: dict[str, Any], impl: Any) -> None:
                     f"optimal_actions at {path} = {sorted(got_set)}; the moves' values {values} "
                     f"make {sorted(best)} optimal"
                 )
-    rules, game_ttt = ref.TicTacToe(), call(impl, "TicTacToe")
-    state = rules.initial_state()
+    game_ttt = call(impl, "TicTacToe")
+    state: tuple[int, ...] = (0,) * 9
     for i in ex["tictactoe_moves"]:
-        if rules.is_terminal(state):
+        winner = game_ttt.winner(state)
+        if winner != _ttt_winner(state):
+            raise TheoremViolation(
+                f"TicTacToe().winner({state}) = {winner!r}; its lines give {_ttt_winner(state)!r}"
+            )
+        empty = [c for c, v in enumerate(state) if v == 0]
+        if winner is not None or not empty:
             break
-        legal = rules.legal_actions(state)
-        state = rules.next_state(state, legal[i % len(legal)])
+        state = _ttt_play(state, empty[i % len(empty)])
     got = float(call(impl, "negamax", game_ttt, state))
     want = _ttt_minimax(state)
     if abs(got - want) > 1e-12:
         raise TheoremViolation(
-            f"negamax on tic-tac-toe\n{rules.render(state)}\n= {got!r} for the player to move; "
-            f"minimax: {want!r}"
+            f"negamax on the tic-tac-toe position {state} (cells row by row, 1 = X, 2 = O) = "
+            f"{got!r} for the player to move; minimax: {want!r}"
         )
-    if state == rules.initial_state() and got != 0:
+    if state == (0,) * 9 and got != 0:
         raise TheoremViolation(
             f"tic-tac-toe from the empty board has value {got!r}, not 0 (a draw)"
         )
