@@ -976,9 +976,9 @@ def _normal_examples(draw: Any) -> dict[str, Any]:
 With a $\mathcal N(m_0, v_0)$ prior on an arm's mean $\theta$ and $n$ rewards
 $r_i \sim \mathcal N(\theta, \sigma^2)$ of known variance summing to $s$, the posterior is
 $\mathcal N(m, v)$ with $1/v = 1/v_0 + n/\sigma^2$ and $m = v\,(m_0/v_0 + s/\sigma^2)$: as a
-function of $\theta$, the log ratio
-$\log\mathcal N(\theta; m, v) - \log\mathcal N(\theta; m_0, v_0) - \sum_i \log\mathcal N(r_i; \theta, \sigma^2)$
-is constant (Bayes' rule, checked on a grid of
+function of $\theta$, the log ratio of the posterior to the prior times the likelihood,
+$\log\mathcal N(\theta; m, v) - \log\mathcal N(\theta; m_0, v_0)$ minus
+$\sum_i \log\mathcal N(r_i; \theta, \sigma^2)$, is constant (Bayes' rule, checked on a grid of
 $\theta$ with `scipy.stats.norm`), and updating on the rewards one at a time gives the same
 posterior as updating on all of them at once.
 """,
