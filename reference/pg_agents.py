@@ -476,6 +476,26 @@ def train_a2c(
 # --------------------------------------------------------------------------- PPO
 
 
+def _ppo_loss(
+    nets: tuple[Params, Params],
+    mbatch: tuple[jax.Array, ...],
+    clip: jax.Array | float,
+    cfg: PPOConfig,
+) -> jax.Array:
+    """PPO's minibatch loss: -mean(min(r A, clip(r) A)) with the advantages normalized in the
+    minibatch, + value_coef mean((R - V(s))^2) / 2 - entropy_coef mean entropy;
+    ``mbatch`` = (obs, actions, old log-probs, advantages, value targets)."""
+    pi, v = nets
+    obs, actions, logp_old, adv, targets = mbatch
+    logits = mlp(pi, obs)
+    ratio = jnp.exp(pg_jax.categorical_log_prob(logits, actions) - logp_old)
+    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    actor = -jnp.mean(pg_jax.ppo_clip_objective(ratio, adv, clip))
+    critic = 0.5 * jnp.mean((targets - _value(v, obs)) ** 2)
+    entropy = jnp.mean(pg_jax.categorical_entropy(logits))
+    return actor + cfg.value_coef * critic - cfg.entropy_coef * entropy
+
+
 @functools.lru_cache(maxsize=8)
 def _ppo(cfg: PPOConfig) -> tuple[Callable[..., Any], Callable[..., Any]]:
     batch = cfg.num_envs * cfg.num_steps
@@ -494,15 +514,7 @@ def _ppo(cfg: PPOConfig) -> tuple[Callable[..., Any], Callable[..., Any]]:
     def loss(
         nets: tuple[Params, Params], mbatch: tuple[jax.Array, ...], clip: jax.Array
     ) -> jax.Array:
-        pi, v = nets
-        obs, actions, logp_old, adv, targets = mbatch
-        logits = mlp(pi, obs)
-        ratio = jnp.exp(pg_jax.categorical_log_prob(logits, actions) - logp_old)
-        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-        actor = -jnp.mean(pg_jax.ppo_clip_objective(ratio, adv, clip))
-        critic = 0.5 * jnp.mean((targets - _value(v, obs)) ** 2)
-        entropy = jnp.mean(pg_jax.categorical_entropy(logits))
-        return actor + cfg.value_coef * critic - cfg.entropy_coef * entropy
+        return _ppo_loss(nets, mbatch, clip, cfg)
 
     def iteration(state: tuple[Any, ...], _: None) -> tuple[tuple[Any, ...], None]:
         nets, s, env, obs, key, count = state

@@ -442,17 +442,15 @@ def dqn_update_ceiling(updates: int = 2_000) -> float:
 
 def ppo_update_ceiling(updates: int = 2_000) -> float:
     """The same bound for PPO: ``updates`` Adam steps (gradient clipped to norm 0.5, as in
-    ``PPOConfig``) on a clipped-surrogate loss of the agent's two networks
-    (``pg_agents._init_nets``, 4-64-64-2 and 4-64-64-1) at its minibatch size (8 x 32 / 4 = 64),
-    times the environment steps per update (8 x 32 steps per 20 epochs x 4 minibatches). The
-    loss is written here, from ``reference.pg_jax``'s pieces, as the agent's is (a closure
-    inside ``pg_agents._ppo``)."""
+    ``PPOConfig``) on the agent's own loss (``pg_agents._ppo_loss``) and networks
+    (``pg_agents._init_nets``, 4-64-64-2 and 4-64-64-1) at its minibatch size
+    (8 x 32 / 4 = 64), times the environment steps per update (8 x 32 steps per 20 epochs x
+    4 minibatches)."""
     import jax
     import jax.numpy as jnp
     import optax
 
-    from reference import pg_agents, pg_jax
-    from reference.nets import mlp
+    from reference import pg_agents
 
     cfg = pg_agents.PPOConfig()
     nets = pg_agents._init_nets(jax.random.key(0), cfg.hidden)
@@ -470,21 +468,12 @@ def ppo_update_ceiling(updates: int = 2_000) -> float:
         jax.random.normal(k[3], (updates, mb)),
     )
 
-    def loss(nets: Any, b: Any) -> Any:
-        pi, v = nets
-        obs, actions, logp_old, adv, targets = b
-        logits = mlp(pi, obs)
-        ratio = jnp.exp(pg_jax.categorical_log_prob(logits, actions) - logp_old)
-        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-        actor = -jnp.mean(pg_jax.ppo_clip_objective(ratio, adv, cfg.clip))
-        critic = 0.5 * jnp.mean((targets - mlp(v, obs)[:, 0]) ** 2)
-        return actor + cfg.value_coef * critic
-
     @jax.jit
     def run(nets: Any, state: Any) -> Any:
         def step(c: Any, b: Any) -> Any:
             n, s = c
-            u, s = opt.update(jax.grad(loss)(n, b), s, n)
+            grads = jax.grad(pg_agents._ppo_loss)(n, b, cfg.clip, cfg)
+            u, s = opt.update(grads, s, n)
             return (optax.apply_updates(n, u), s), None
 
         return jax.lax.scan(step, (nets, state), data)[0]

@@ -15,9 +15,8 @@ show as a failure on every run, not as a flake. ``test_a_stop_gradient_on_the_wr
 shows the comparison failing for a plausible bug that ``jax.grad`` alone cannot see: a
 ``stop_gradient`` on the prediction instead of the target.
 
-The losses built inside the agents' closures (PPO's clipped objective, SAC's and TD3's
-actor and critic losses) are sums of the pieces checked here (``ppo_clip_objective``,
-the log-densities, ``mlp``) and of the agents' networks.
+The losses built inside the agents' closures (SAC's and TD3's actor and critic losses) are
+sums of the pieces checked here (the log-densities, ``mlp``) and of the agents' networks.
 """
 
 from __future__ import annotations
@@ -153,6 +152,24 @@ def test_actor_critic_losses() -> None:
             return actor + 0.5 * critic - 0.01 * entropy
 
         return _mismatch(total, (pi, v))
+
+    assert _x64(run) < 1e-6
+
+
+def test_ppo_loss() -> None:
+    def run() -> float:
+        cfg = pg_agents.PPOConfig(entropy_coef=0.01)
+        nets = pg_agents._init_nets(jax.random.key(0), (8,))
+        k = jax.random.split(jax.random.key(1), 4)
+        mbatch = (
+            jax.random.normal(k[0], (B, 4)),
+            jax.random.randint(k[1], (B,), 0, 2),
+            # old log-probs: the ratios are near 1, between the clip's kinks
+            jnp.full((B,), -0.7),
+            jax.random.normal(k[2], (B,)),
+            jax.random.normal(k[3], (B,)) * 5.0,
+        )
+        return _mismatch(lambda n: pg_agents._ppo_loss(n, mbatch, 0.2, cfg), nets)
 
     assert _x64(run) < 1e-6
 
