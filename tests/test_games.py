@@ -201,16 +201,7 @@ def _legal_boards() -> list[tuple[int, ...]]:
     many stones as O or one more; X has a line only with one more stone and O none, O a line
     only with as many stones and X none. (On 3 x 3 every such board is reachable: two lines
     of one player share the cell played last.)"""
-    lines = [
-        (0, 1, 2),
-        (3, 4, 5),
-        (6, 7, 8),
-        (0, 3, 6),
-        (1, 4, 7),
-        (2, 5, 8),
-        (0, 4, 8),
-        (2, 4, 6),
-    ]
+    lines = tm._TTT_LINES  # written out in theory/mcts.py, apart from reference.games
     out = []
     for s in itertools.product((0, 1, 2), repeat=9):
         x, o = s.count(1), s.count(2)
