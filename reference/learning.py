@@ -873,7 +873,7 @@ def tabular_dqn(
     fields = [("s", "i8"), ("a", "i8"), ("r", "f8"), ("d", "f8"), ("s1", "i8")]
     buf = np.zeros(buffer_size, dtype=fields)  # (s, a, r, gamma_t, s') in a ring
     Q_target = Q.copy()
-    stored = steps = 0
+    stored = 0  # transitions stored so far, one per environment step
     episodes = _Episodes(env, rng)
     returns, lengths, firsts, history = [], [], [], []
     for k in range(int(n_episodes)):
@@ -894,8 +894,7 @@ def tabular_dqn(
                     Q, Q_target, eye[b["s"]], b["a"], b["r"], b["d"], eye[b["s1"]],
                     alpha, double=double,
                 )  # fmt: skip
-            steps += 1
-            if steps % target_every == 0:
+            if stored % target_every == 0:
                 Q_target = Q.copy()
             total, t, s, mask = total + r, t + 1, s_next, _mask(info, A)
             if terminated or truncated:
