@@ -185,15 +185,16 @@ def _with_threads(fn: Callable[[], Any], threads: int) -> Callable[[], Any]:
     return run
 
 
-def triad_bandwidth(n: int = 2**25, rounds: int = 10) -> dict[str, float]:
-    """Memory bandwidth in bytes/s by STREAM's triad a = b + s c on arrays of n doubles.
+def triad_functions(n: int = 2**25) -> tuple[dict[str, Callable[[], Any]], int]:
+    """STREAM's triad a = b + s c on arrays of n doubles, as functions to time, and the bytes
+    one triad moves.
 
     n = 2^25 makes each array 256 MiB, eight times the 32 MiB L3 cache of these machines.
     The bytes are counted as STREAM counts them, 3 * 8 * n per triad (two arrays read, one
     written; the cache's write-allocate read of a is not counted). numpy needs two passes
     (s c into a, then a += b), so its figure understates the machine; the numba triad is one
-    pass, timed on one thread and on all of them. Returns {"numpy": ..., "numba, 1 thread":
-    ..., "numba, N threads": ...}; with numba missing, only numpy's.
+    pass, on one thread and on all of them. Returns ({"numpy": ..., "numba, 1 thread": ...,
+    "numba, N threads": ...}, bytes); with numba missing, only numpy's.
     """
     a, b, c = np.zeros(n), np.ones(n), np.full(n, 2.0)
 
@@ -208,7 +209,13 @@ def triad_bandwidth(n: int = 2**25, rounds: int = 10) -> dict[str, float]:
         threads = _numba_threads()
         fns["numba, 1 thread"] = _with_threads(lambda: kernel(a, b, c, 3.0), 1)
         fns[f"numba, {threads} threads"] = lambda: kernel(a, b, c, 3.0)
-    return {name: 3 * 8 * n / t for name, t in paired_best(fns, rounds).items()}
+    return fns, 3 * 8 * n
+
+
+def triad_bandwidth(n: int = 2**25, rounds: int = 10) -> dict[str, float]:
+    """Memory bandwidth in bytes/s by the triads of :func:`triad_functions`, timed in turns."""
+    fns, moved = triad_functions(n)
+    return {name: moved / t for name, t in paired_best(fns, rounds).items()}
 
 
 def _numba_threads() -> int:
@@ -226,6 +233,35 @@ def _triad_kernel() -> Callable[..., None]:
             a[i] = b[i] + scalar * c[i]
 
     return triad
+
+
+def _gather_kernel() -> Callable[..., float]:
+    import numba
+
+    @numba.njit(parallel=True, nogil=True)
+    def gather(V: np.ndarray, indices: np.ndarray, n_chunks: int) -> float:
+        size = (indices.size + n_chunks - 1) // n_chunks
+        sums = np.zeros(n_chunks)
+        for c in numba.prange(n_chunks):
+            total = 0.0
+            for j in range(c * size, min(indices.size, (c + 1) * size)):
+                total += V[indices[j]]
+            sums[c] = total
+        return sums.sum()
+
+    return gather
+
+
+def gather_function(mdp: TabularMDP) -> Callable[[], Any]:
+    """The random reads of a sweep alone: sum V[indices[j]] over P's column indices, on all
+    threads, with no data, R or max (compiled before it is returned). A diagnosis: no sweep
+    of ``mdp`` reads V at its successors faster than this, however it streams the rest."""
+    indices = ref_fused._CSR(mdp).indices
+    V = np.random.default_rng(0).random(mdp.n_states)
+    kernel = _gather_kernel()
+    chunks = 4 * _numba_threads()
+    kernel(V, indices, chunks)  # compile
+    return lambda: kernel(V, indices, chunks)
 
 
 def sweep_bytes(mdp: TabularMDP) -> int:
@@ -265,11 +301,16 @@ def neighbour_mdp(mdp: TabularMDP) -> TabularMDP:
 
 
 def memory_limit(
-    mdp: TabularMDP, sweeps: int = 10, rounds: int = 7
+    mdp: TabularMDP,
+    sweeps: int = 10,
+    rounds: int = 7,
+    also: dict[str, Callable[[], Any]] | None = None,
 ) -> dict[str, float]:
     """Seconds of one raw product, one readable sweep and one fused sweep (all threads and
     one), timed in turns; each sweep time is that of ``sweeps`` sweeps of value iteration
-    itself, divided by ``sweeps``."""
+    itself, divided by ``sweeps``. The functions of ``also`` (the triads) are timed in the
+    same turns, one call each, so that the machine's state (a shared host, where the
+    hypervisor puts the two cores) is the same for the sweeps and for their limit."""
     P, V = mdp.P_matrix, np.random.default_rng(0).random(mdp.n_states)
 
     def fused() -> None:
@@ -291,7 +332,10 @@ def memory_limit(
         "fused": fused,
         "fused, 1 thread": _with_threads(fused, 1),
     }
-    return {name: t / sweeps for name, t in paired_best(fns, rounds).items()}
+    calls = {name: sweeps for name in fns}
+    for name, fn in (also or {}).items():
+        fns[name], calls[name] = fn, 1
+    return {name: t / calls[name] for name, t in paired_best(fns, rounds).items()}
 
 
 # ---------------------------------------------------------------------- the measurements
@@ -502,27 +546,36 @@ def memory_limit_section(
     lines: list[tuple[str, str, str, str]], sizes: list[int]
 ) -> None:
     """Section 6 of :func:`main`: prints its measurements and adds its rows to ``lines``."""
-    bandwidth = triad_bandwidth()
-    for name, bw in bandwidth.items():
-        print(f"   STREAM triad, {name}: {bw / 1e9:.1f} GB/s")
-    limit_name = max(bandwidth, key=lambda name: bandwidth[name])
-    limit = bandwidth[limit_name]
+    triads, triad_bytes = triad_functions()
     print(
-        f"   the machine's bandwidth below: {limit / 1e9:.1f} GB/s (triad, {limit_name})"
+        "   the machine's bandwidth, STREAM's triad, is timed in turns with the sweeps of each "
+        "size; the largest triad is the limit"
     )
     rows = []
     for S in sizes:
         mdp = ref.random_sparse_mdp(S, 4, 8, np.random.default_rng(S), gamma=0.95)
-        t = memory_limit(mdp, sweeps=5 if S >= 10**6 else 10)
+        t = memory_limit(
+            mdp,
+            sweeps=5 if S >= 10**6 else 10,
+            also={**triads, "gather": gather_function(mdp)},
+        )
+        bandwidth = {name: triad_bytes / t[name] for name in triads}
+        limit_name = max(bandwidth, key=lambda name: bandwidth[name])
+        limit = bandwidth[limit_name]
         moved, raw_moved = sweep_bytes(mdp), raw_product_bytes(mdp)
-        rows.append((S, t))
+        rows.append((S, t, limit))
         print(
-            f"   S = {S:>8}: {moved / 2**20:6.1f} MiB per sweep; ms per raw P @ V {t['raw'] * 1e3:8.2f}, "
+            f"   S = {S:>8}: STREAM triad "
+            + ", ".join(f"{name} {bw / 1e9:.1f} GB/s" for name, bw in bandwidth.items())
+        )
+        print(
+            f"   {'':>14}{moved / 2**20:6.1f} MiB per sweep; ms per raw P @ V {t['raw'] * 1e3:8.2f}, "
             f"readable sweep {t['readable'] * 1e3:8.2f}, fused {t['fused'] * 1e3:8.2f} "
             f"(1 thread {t['fused, 1 thread'] * 1e3:8.2f})"
         )
         print(
-            f"   {'':>14}bandwidth, % of the triad's: raw {raw_moved / t['raw'] / limit:4.0%}, "
+            f"   {'':>14}bandwidth, % of the triad's ({limit_name}): "
+            f"raw {raw_moved / t['raw'] / limit:4.0%}, "
             f"readable {moved / t['readable'] / limit:4.0%}, fused {moved / t['fused'] / limit:4.0%} "
             f"(1 thread {moved / t['fused, 1 thread'] / limit:4.0%})"
         )
@@ -544,17 +597,27 @@ def memory_limit_section(
                     "",
                 )
             )
-    big_S, big = rows[-1]
+    big_S, big, limit = rows[-1]
     big_mdp = ref.random_sparse_mdp(
         big_S, 4, 8, np.random.default_rng(big_S), gamma=0.95
     )
     mdp_bytes = sweep_bytes(big_mdp)
     fraction = mdp_bytes / big["fused"] / limit
-    near = memory_limit(neighbour_mdp(big_mdp), sweeps=5 if big_S >= 10**6 else 10)
-    near_fraction = mdp_bytes / near["fused"] / limit
+    near = memory_limit(
+        neighbour_mdp(big_mdp), sweeps=5 if big_S >= 10**6 else 10, also=triads
+    )
+    near_limit = max(triad_bytes / near[name] for name in triads)
+    near_fraction = mdp_bytes / near["fused"] / near_limit
     print(
         f"   diagnosis at S = {big_S}: successors s, ..., s+7 instead of random ones (same bytes): "
         f"fused {near['fused'] * 1e3:.2f} ms, {near_fraction:.0%} of the triad's bandwidth"
+    )
+    floor = big["gather"]
+    print(
+        f"   diagnosis at S = {big_S}: the random reads of V alone (sum of V over P's indices) "
+        f"take {floor * 1e3:.2f} ms, {floor / big['fused']:.0%} of the fused sweep's time; "
+        f"a sweep that took only that long would move {mdp_bytes / floor / limit:.0%} "
+        "of the triad's bandwidth"
     )
     lines.append(
         (
@@ -568,6 +631,14 @@ def memory_limit_section(
         (
             f"  the same, successors s..s+7 (S = {big_S})",
             f"{near_fraction:.0%}",
+            "(diagnosis)",
+            "",
+        )
+    )
+    lines.append(
+        (
+            f"  the random reads of V alone, as a sweep (S = {big_S})",
+            f"{mdp_bytes / floor / limit:.0%}",
             "(diagnosis)",
             "",
         )
