@@ -228,6 +228,100 @@ def lambda_return_prediction(
     return Prediction(V, np.array(history), np.array(returns), np.array(lengths))
 
 
+def n_step_td_prediction(
+    env, policy, n, n_episodes, rng, *, alpha=0.1, gamma=None, V0=None, max_steps=10_000
+):
+    """Sutton & Barto's box "n-step TD", the return summed forwards with powers of gamma."""
+    gamma = env.gamma if gamma is None else gamma
+    step = _step_size(alpha)
+    V = (
+        np.array(V0, dtype=float)
+        if V0 is not None
+        else np.zeros(env.observation_space.n)
+    )
+    N = np.zeros(V.size, dtype=int)
+    history, returns, lengths = [V.copy()], [], []
+    for _ in range(n_episodes):
+        s, _ = env.reset(seed=int(rng.integers(2**31)))
+        states, rewards, T, t = [int(s)], [0.0], float("inf"), 0
+        while True:
+            if t < T:
+                s2, r, terminated, truncated, _ = env.step(_act(policy, states[t], rng))
+                states.append(int(s2))
+                rewards.append(float(r))  # rewards[i] is R_i
+                if terminated or truncated:
+                    T = t + 1
+            tau = t - n + 1
+            if tau >= 0:
+                G = sum(
+                    gamma ** (i - tau - 1) * rewards[i]
+                    for i in range(tau + 1, int(min(tau + n, T)) + 1)
+                )
+                if tau + n < T:
+                    G += gamma**n * V[states[tau + n]]
+                V[states[tau]] += step(N[states[tau]]) * (G - V[states[tau]])
+                N[states[tau]] += 1
+            if tau == T - 1:
+                break
+            t += 1
+        history.append(V.copy())
+        returns.append(sum(rewards))
+        lengths.append(len(rewards) - 1)
+    return Prediction(V, np.array(history), np.array(returns), np.array(lengths))
+
+
+def n_step_sarsa(
+    env,
+    n,
+    n_episodes,
+    rng,
+    *,
+    alpha=0.5,
+    epsilon=0.1,
+    gamma=None,
+    Q0=None,
+    max_steps=10_000,
+):
+    """Sutton & Barto's box "n-step Sarsa", the return summed forwards."""
+    gamma = env.gamma if gamma is None else gamma
+    step, eps = _step_size(alpha), _step_size(epsilon)
+    S, A = env.observation_space.n, env.action_space.n
+    Q = np.array(Q0, dtype=float) if Q0 is not None else np.zeros((S, A))
+    N = np.zeros((S, A), dtype=int)
+    returns, lengths, firsts = [], [], []
+    for k in range(n_episodes):
+        s, _ = env.reset(seed=int(rng.integers(2**31)))
+        states, actions, rewards = [int(s)], [_explore(Q[s], eps(k), rng)], [0.0]
+        firsts.append(actions[0])
+        T, t = float("inf"), 0
+        while True:
+            if t < T:
+                s2, r, terminated, truncated, _ = env.step(actions[t])
+                states.append(int(s2))
+                rewards.append(float(r))
+                if terminated or truncated:
+                    T = t + 1
+                else:
+                    actions.append(_explore(Q[s2], eps(k), rng))
+            tau = t - n + 1
+            if tau >= 0:
+                G = sum(
+                    gamma ** (i - tau - 1) * rewards[i]
+                    for i in range(tau + 1, int(min(tau + n, T)) + 1)
+                )
+                if tau + n < T:
+                    G += gamma**n * Q[states[tau + n], actions[tau + n]]
+                sa = (states[tau], actions[tau])
+                Q[sa] += step(N[sa]) * (G - Q[sa])
+                N[sa] += 1
+            if tau == T - 1:
+                break
+            t += 1
+        returns.append(sum(rewards))
+        lengths.append(len(rewards) - 1)
+    return Control(Q, np.array(returns), np.array(lengths), np.array(firsts))
+
+
 def _control(env, n_episodes, rng, alpha, epsilon, gamma, Q0, kind):
     gamma = env.gamma if gamma is None else gamma
     step, eps = _step_size(alpha), _step_size(epsilon)

@@ -36,6 +36,8 @@ LOOP_THEOREMS = [
     "double-q-two-estimators",
     "double-q-learning-converges",
     "tabular-dqn-is-lagged-q-learning",
+    "n-step-td-loop",
+    "n-step-sarsa-loop",
 ]
 
 

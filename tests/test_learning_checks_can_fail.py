@@ -274,7 +274,104 @@ def td_lambda_online_without_lambda(
     return ref.td_lambda_prediction(env, policy, 1.0, *args, **kw)
 
 
+# ---------------------------------------------------------------- n-step loops and traces
+def returns_through_the_end(r_t: Any, discount_t: Any, v_T: float = 0.0) -> np.ndarray:
+    """BUG: a zero discount (the step that ends the episode) read as 1, so the return
+    bootstraps from the terminal state's value."""
+    d = np.asarray(discount_t, dtype=float)
+    return ref.discounted_returns(r_t, np.where(d == 0.0, 1.0, d), v_T)
+
+
+def n_step_td_window_one_short(env: Any, policy: Any, n: int, *args: Any, **kw: Any) -> Any:
+    """BUG: the window holds n - 1 rewards (an off-by-one in tau = t - n + 1)."""
+    return ref.n_step_td_prediction(env, policy, max(n - 1, 1), *args, **kw)
+
+
+def n_step_sarsa_window_one_short(env: Any, n: int, *args: Any, **kw: Any) -> Any:
+    """BUG: the window holds n - 1 rewards."""
+    return ref.n_step_sarsa(env, max(n - 1, 1), *args, **kw)
+
+
+#: BUG: n-step TD's returns forget the discount.
+n_step_td_undiscounted = with_patched(
+    ref.n_step_td_prediction, "discounted_returns", undiscounted_returns
+)
+#: BUG: n-step TD bootstraps from the terminal state at the end of an episode.
+n_step_td_through_the_end = with_patched(
+    ref.n_step_td_prediction, "discounted_returns", returns_through_the_end
+)
+#: BUG: n-step SARSA's returns forget the discount.
+n_step_sarsa_undiscounted = with_patched(
+    ref.n_step_sarsa, "discounted_returns", undiscounted_returns
+)
+#: BUG: n-step SARSA bootstraps from the terminal state at the end of an episode.
+n_step_sarsa_through_the_end = with_patched(
+    ref.n_step_sarsa, "discounted_returns", returns_through_the_end
+)
+
+
+def replacing_trace_without_decay(
+    e_tm1: Any, index: Any, discount_t: Any, lambda_: Any
+) -> np.ndarray:
+    """BUG: the replacing trace sets e(S_t) = 1 but never decays the other entries."""
+    e = np.array(e_tm1, dtype=float)
+    e[index] = 1.0
+    return e
+
+
+def replacing_trace_forgets_the_others(
+    e_tm1: Any, index: Any, discount_t: Any, lambda_: Any
+) -> np.ndarray:
+    """BUG: e = 1{S_t}: every other entry reset to 0 (TD(0)'s trace)."""
+    e = np.zeros_like(np.asarray(e_tm1, dtype=float))
+    e[index] = 1.0
+    return e
+
+
 MUTANTS = [
+    ("n-step-td-loop", "undiscounted returns", {"n_step_td_prediction": n_step_td_undiscounted}),
+    (
+        "n-step-td-loop",
+        "bootstraps from the terminal state",
+        {"n_step_td_prediction": n_step_td_through_the_end},
+    ),
+    (
+        "n-step-td-loop",
+        "window one reward short",
+        {"n_step_td_prediction": n_step_td_window_one_short},
+    ),
+    ("n-step-sarsa-loop", "undiscounted returns", {"n_step_sarsa": n_step_sarsa_undiscounted}),
+    (
+        "n-step-sarsa-loop",
+        "bootstraps from the terminal state",
+        {"n_step_sarsa": n_step_sarsa_through_the_end},
+    ),
+    ("n-step-sarsa-loop", "window one reward short", {"n_step_sarsa": n_step_sarsa_window_one_short}),
+    (
+        "eligibility-traces-closed-form",
+        "replacing traces accumulate",
+        {"replacing_trace": ref.accumulating_trace},
+    ),
+    (
+        "eligibility-traces-closed-form",
+        "accumulating traces replace",
+        {"accumulating_trace": ref.replacing_trace},
+    ),
+    (
+        "eligibility-traces-closed-form",
+        "replacing trace without decay",
+        {"replacing_trace": replacing_trace_without_decay},
+    ),
+    (
+        "eligibility-traces-closed-form",
+        "replacing trace forgets the other entries",
+        {"replacing_trace": replacing_trace_forgets_the_others},
+    ),
+    (
+        "eligibility-traces-closed-form",
+        "accumulating trace without lambda",
+        {"accumulating_trace": trace_without_lambda},
+    ),
     (
         "online-td-lambda-loop",
         "TD errors of the episode's start",
@@ -422,6 +519,7 @@ EXAMPLE_KEYS = {
     "mdp", "policy", "Q", "seed", "epsilon", "mu", "tie",
     "stop", "r_next", "r_stop", "labels", "gamma", "V0", "first_visit", "n_episodes",
     "split", "eighths", "Q0", "epsilon_scale", "epsilon_offset", "sigma",
+    "shape", "visits", "e0",
 }  # fmt: skip
 
 

@@ -307,6 +307,94 @@ def check_forward_backward(ex: dict[str, Any], impl: Any) -> None:
         )
 
 
+@st.composite
+def _visits(draw: Any) -> dict[str, Any]:
+    """A sequence of visits x_0..x_{T-1} to the entries of a trace (states, or (state, action)
+    pairs), the discount d_t of the step that led to x_t (0 where an episode starts), a
+    lambda and a starting trace e_{-1} with entries in [0, 1]."""
+    S = draw(st.integers(1, 4))
+    A = draw(st.sampled_from([None, 1, 2, 3]))
+    shape = (S,) if A is None else (S, A)
+    T = draw(st.integers(1, 10))
+    if A is None:
+        visits: list[Any] = draw(st.lists(st.integers(0, S - 1), min_size=T, max_size=T))
+    else:
+        visits = draw(
+            st.lists(
+                st.tuples(st.integers(0, S - 1), st.integers(0, A - 1)),
+                min_size=T,
+                max_size=T,
+            )
+        )
+    gamma = draw(st.floats(0.0, 1.0))
+    starts = draw(hnp.arrays(np.bool_, (T,)))
+    return {
+        "shape": shape,
+        "visits": visits,
+        "discount_t": np.where(starts, 0.0, gamma),
+        "lambda_": draw(st.floats(0.0, 1.0)),
+        "e0": draw(hnp.arrays(np.float64, shape, elements=st.floats(0.0, 1.0, width=32))),
+    }
+
+
+@theorem(
+    id="eligibility-traces-closed-form",
+    title="An accumulating trace sums the decayed visits; a replacing trace keeps the last one",
+    statement=r"""
+Let entry $x$ be visited at steps $k_1 < k_2 < \dots \le t$, let $d_j$ be the discount of the
+step that led to step $j$ ($0$ where an episode starts) and write
+$\beta_{k, t} = \prod_{j = k + 1}^{t} \lambda d_j$ for the decay from step $k$ to step $t$.
+Run from a trace $e_{-1} \in [0, 1]$, the accumulating trace
+$e_t = \lambda d_t e_{t-1} + \mathbb 1\{x_t = \cdot\}$ is
+$e_t(x) = \beta_{-1, t}\, e_{-1}(x) + \sum_i \beta_{k_i, t}$ (every visit counts, decayed by the
+steps since), and the replacing trace ($e_t = \lambda d_t e_{t-1}$, then $e_t(x_t) = 1$) is
+$e_t(x) = \beta_{k, t}$ for the last visit $k$, or $\beta_{-1, t}\, e_{-1}(x)$ if $x$ has not
+been visited: it never exceeds 1. So the two agree on entries visited at most once, and
+they differ, once $\lambda d > 0$, on an entry visited again. The check runs both traces
+step by step, on states and on (state, action) pairs, and compares every $e_t$ with the
+products written out.
+""",
+    source=f"{SB}, equation (12.5) and section 12.3; Singh and Sutton (1996), section 2",
+    uses=("accumulating_trace", "replacing_trace"),
+    strategy=_visits(),
+    chapter="td-prediction",
+)
+def check_eligibility_traces_closed_form(ex: dict[str, Any], impl: Any) -> None:
+    shape, visits, d, lam = ex["shape"], ex["visits"], ex["discount_t"], ex["lambda_"]
+    T = len(visits)
+    for name in ("accumulating_trace", "replacing_trace"):
+        e = ex["e0"].copy()
+        for t in range(T):
+            arg = e.copy()
+            out = call(impl, name, arg, visits[t], float(d[t]), lam)
+            if not np.array_equal(arg, e):
+                raise TheoremViolation(f"{name} modified its argument e_tm1 at step {t}")
+            e = _array_of(out, shape, f"{name} at step {t}")
+            expected = np.empty(shape)
+            for x in np.ndindex(*shape):
+                key = x[0] if len(shape) == 1 else x
+                times = [k for k in range(t + 1) if visits[k] == key]
+                decay = [float(np.prod(lam * d[k + 1 : t + 1])) for k in range(t + 1)]
+                start = float(np.prod(lam * d[: t + 1])) * ex["e0"][x]
+                if name == "accumulating_trace":
+                    expected[x] = start + sum(decay[k] for k in times)
+                else:
+                    expected[x] = decay[times[-1]] if times else start
+            if not _close(e, expected, float(t + 2)):
+                raise TheoremViolation(
+                    f"after the visits {visits[: t + 1]} (discounts {fmt(d[: t + 1])}, lambda = "
+                    f"{lam!r}, from e = {fmt(ex['e0'])}) {name} gives {fmt(e)}, but the decayed "
+                    f"visits give {fmt(expected)}"
+                )
+
+
+def _array_of(x: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != shape or not np.all(np.isfinite(arr)):
+        raise TheoremViolation(f"{what} returned {x!r}, not a finite array of shape {shape}")
+    return arr
+
+
 # ---------------------------------------------------------------------------- expectations
 @st.composite
 def _mdp_policy_values(draw: Any) -> dict[str, Any]:
@@ -1288,6 +1376,75 @@ def check_td_one_is_monte_carlo(ex: dict[str, Any], impl: Any) -> None:
                 )
 
 
+@st.composite
+def _ladder_n_step(draw: Any) -> dict[str, Any]:
+    ex = draw(_ladder(gamma=st.floats(0.0, 1.0)))
+    ex["n"] = draw(st.integers(1, 5))
+    ex["alpha"] = draw(st.floats(0.01, 1.0))
+    ex["n_episodes"] = draw(st.integers(1, 8))
+    return ex
+
+
+def _n_step_return(
+    rewards: Any, gamma: float, tau: int, n: int, boot: float
+) -> float:
+    """G_{tau:tau+n} = R_{tau+1} + ... + gamma^{h-1} R_{tau+h} (+ gamma^n ``boot`` if the window
+    of h = min(n, T - tau) rewards ends before the episode does), by the sum written out."""
+    T = len(rewards)
+    h = min(n, T - tau)
+    G = sum(gamma**i * rewards[tau + i] for i in range(h))
+    return float(G + (gamma**n * boot if tau + n < T else 0.0))
+
+
+@theorem(
+    id="n-step-td-loop",
+    title="n-step TD updates each visited state once, with its n-step return from the current values",
+    statement=r"""
+In every episode $S_0, R_1, \dots, S_T$, `n_step_td_prediction` with a constant step size
+makes, for $\tau = 0, 1, \dots, T - 1$ in this order, the update
+$V(S_\tau) \leftarrow V(S_\tau) + \alpha\,\big(G_{\tau:\tau+n} - V(S_\tau)\big)$ with
+$G_{\tau:\tau+n} = \sum_{i=0}^{h-1} \gamma^i R_{\tau+i+1} + \gamma^n V(S_{\tau+n})$ (the
+last term only if $\tau + n < T$), $h = \min(n, T - \tau)$, and $V$ the values as updated so
+far: the update of $S_\tau$ is made once $R_{\tau+n}$ and $S_{\tau+n}$ are seen, after those
+of $S_0, \dots, S_{\tau-1}$, and the last $\min(n, T)$ states of the episode are updated
+with the returns that remain, which never bootstrap from the terminal state. $n = 1$ is
+TD(0); $n \ge T$ is every-visit Monte Carlo with a constant step size. The check reads each
+episode off the result (a ladder, whose top state loops, so states recur) and replays the
+updates from the result's own values before the episode.
+""",
+    source=f"{SB}, section 7.1, equations (7.1)-(7.2) and the box \"n-step TD for estimating V\"",
+    uses=("n_step_td_prediction",),
+    strategy=_ladder_n_step(),
+    chapter="td-prediction",
+)
+def check_n_step_td_loop(ex: dict[str, Any], impl: Any) -> None:
+    env = _ladder_env(ex)
+    S, n_ep, g, n, alpha = (
+        env.P.shape[0], ex["n_episodes"], ex["gamma"], ex["n"], ex["alpha"],
+    )  # fmt: skip
+    what = f"n_step_td_prediction(..., n={n})"
+    res = call(
+        impl, "n_step_td_prediction", env, ex["policy"].copy(), n, n_ep,
+        np.random.default_rng(ex["seed"]), alpha=alpha, gamma=g, V0=ex["V0"].copy(),
+    )  # fmt: skip
+    H = _history(res, n_ep, S, what)
+    if not _close(H[0], ex["V0"], _sup(ex["V0"])):
+        raise TheoremViolation(
+            f"{what}.history[0] = {fmt(H[0])} is not V0 = {fmt(ex['V0'])}"
+        )
+    for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n_ep, what)):
+        V, T = H[k].copy(), rewards.size
+        for tau in range(T):
+            boot = V[states[tau + n]] if tau + n < T else 0.0
+            G = _n_step_return(rewards.tolist(), g, tau, n, boot)
+            V[states[tau]] += alpha * (G - V[states[tau]])
+        if not _close(H[k + 1], V, (1.0 + T) * (_sup(H[k]) + 1.0)):
+            raise TheoremViolation(
+                f"in episode {k} (states {states.tolist()}) {what} moves V from {fmt(H[k])} to "
+                f"{fmt(H[k + 1])}, but the n-step TD updates give {fmt(V)}"
+            )
+
+
 # ---------------------------------------------------------------------------- chains (control)
 @st.composite
 def _chain(draw: Any) -> dict[str, Any]:
@@ -1506,6 +1663,68 @@ def check_sarsa_converges(ex: dict[str, Any], impl: Any) -> None:
     _check_control_converges(
         ex, impl, "sarsa", CONVERGENCE_EPISODES, epsilon, sarsa_error_bound
     )
+
+
+@st.composite
+def _chain_n_step(draw: Any) -> dict[str, Any]:
+    ex = draw(_chain())
+    ex["n"] = draw(st.integers(1, 4))
+    ex["alpha"] = draw(st.floats(0.01, 1.0))
+    ex["n_episodes"] = draw(st.integers(1, 12))
+    return ex
+
+
+@theorem(
+    id="n-step-sarsa-loop",
+    title="n-step SARSA updates each pair once, with its n-step return from the current action values",
+    statement=r"""
+In every episode $S_0, A_0, R_1, S_1, A_1, \dots, S_T$, `n_step_sarsa` with a constant step
+size makes, for $\tau = 0, 1, \dots, T - 1$ in this order, the update
+$Q(S_\tau, A_\tau) \leftarrow Q(S_\tau, A_\tau) + \alpha\,\big(G_{\tau:\tau+n} - Q(S_\tau, A_\tau)\big)$
+with
+$G_{\tau:\tau+n} = \sum_{i=0}^{h-1} \gamma^i R_{\tau+i+1} + \gamma^n Q(S_{\tau+n}, A_{\tau+n})$
+(the last term only if $\tau + n < T$), $h = \min(n, T - \tau)$, $A_{\tau+n}$ the action the
+run takes there, and $Q$ the values as updated so far; the last pairs of the episode use the
+returns that remain and never bootstrap from the terminal state. $n = 1$ is SARSA. The check
+replays, on the tagged chains of `q-learning-converges`, the transitions the run made (its
+rewards are tagged so that each episode's reward sum names them) and compares the final $Q$.
+""",
+    source=f"{SB}, section 7.2, equations (7.4)-(7.5) and the box \"n-step Sarsa\"",
+    uses=("n_step_sarsa",),
+    strategy=_chain_n_step(),
+    chapter="td-control",
+)
+def check_n_step_sarsa_loop(ex: dict[str, Any], impl: Any) -> None:
+    env = _chain_env(ex)
+    S, A = env.P.shape[:2]
+    n_ep, g, n, alpha = ex["n_episodes"], ex["gamma"], ex["n"], ex["alpha"]
+    what = f"n_step_sarsa(..., n={n})"
+    res = call(
+        impl, "n_step_sarsa", env, n, n_ep, np.random.default_rng(ex["seed"]),
+        alpha=alpha, epsilon=ex["epsilon"], gamma=g, Q0=ex["Q0"].copy(),
+    )  # fmt: skip
+    steps = _chain_transitions(ex, env, res, n_ep, what)
+    lengths = _lengths(res, n_ep, what)
+    Q, t0 = ex["Q0"].copy(), 0
+    for T in lengths:
+        episode = steps[t0 : t0 + int(T)]
+        t0 += int(T)
+        rewards = [r for _, _, r, _, _ in episode]
+        for tau in range(len(episode)):
+            if tau + n < len(episode):
+                s_n, a_n = episode[tau + n][:2]
+                boot = Q[s_n, a_n]
+            else:
+                boot = 0.0
+            G = _n_step_return(rewards, g, tau, n, boot)
+            s, a = episode[tau][:2]
+            Q[s, a] += alpha * (G - Q[s, a])
+    got = matrix(_field(res, "Q", what), (S, A), f"{what}.Q")
+    if not _close(got, Q, (1.0 + t0) * (_sup(ex["Q0"]) + 1.0)):
+        raise TheoremViolation(
+            f"after the transitions {steps[-6:]} (the last of {t0}) {what} gives Q = {fmt(got)}, "
+            f"but the n-step SARSA updates give {fmt(Q)}"
+        )
 
 
 # ---------------------------------------------------------------------------- maximization bias
