@@ -269,7 +269,56 @@ def gaussian_posterior_mean_unweighted(
     ), v
 
 
+# ---------------------------------------------------------------- schedules
+@dataclass
+class MutableLinearSchedule:
+    """BUG: the linear schedule as a plain (unfrozen) dataclass: unhashable, so the grader
+    cannot send it to the sandbox as plain data."""
+
+    start: float
+    end: float
+    steps: int
+
+    def __call__(self, t: int) -> float:
+        return self.start + (self.end - self.start) * min(t, self.steps) / self.steps
+
+
+def linear_schedule_mutable(start: float, end: float, steps: int) -> Any:
+    return MutableLinearSchedule(float(start), float(end), int(steps))
+
+
+class NeverStops(ref.exploration.LinearSchedule):
+    """BUG: the decay goes on past t = steps (no min), below the end value."""
+
+    def __call__(self, t: int) -> float:
+        return self.start + (self.end - self.start) * t / self.steps
+
+
+def linear_schedule_never_stops(start: float, end: float, steps: int) -> Any:
+    return NeverStops(float(start), float(end), int(steps))
+
+
+class OffByOne(ref.exploration.InverseSchedule):
+    """BUG: c / (t + k0 + 1): the first step size is not 1 at c = k0 = 1."""
+
+    def __call__(self, t: int) -> float:
+        return min(1.0, self.scale / (t + self.offset + 1))
+
+
+def inverse_schedule_off_by_one(scale: float = 1.0, offset: float = 1.0) -> Any:
+    return OffByOne(float(scale), float(offset))
+
+
+def constant_schedule_decays(value: float) -> Any:
+    """BUG: a "constant" schedule that halves after the first step."""
+    return ref.linear_schedule(value, value / 2, 1)
+
+
 MUTANTS = [
+    ("step-size-schedules", "unfrozen dataclass", {"linear_schedule": linear_schedule_mutable}),
+    ("step-size-schedules", "decay never stops", {"linear_schedule": linear_schedule_never_stops}),
+    ("step-size-schedules", "inverse off by one", {"inverse_schedule": inverse_schedule_off_by_one}),
+    ("step-size-schedules", "constant decays", {"constant_schedule": constant_schedule_decays}),
     (
         "normal-normal-conjugacy",
         "data precision subtracted",

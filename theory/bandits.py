@@ -11,6 +11,8 @@ a correct implementation fails with probability at most 1e-6 (union bound).
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 from typing import Any
 
@@ -171,6 +173,101 @@ def _eps_examples(draw: Any) -> dict[str, Any]:
         "T": draw(st.integers(50, 300)),
         "seed": draw(st.integers(0, 2**32 - 1)),
     }
+
+
+# ---------------------------------------------------------------------------- schedules
+@st.composite
+def _schedule_examples(draw: Any) -> dict[str, Any]:
+    return {
+        "start": draw(st.floats(0.0, 1.0)),
+        "end": draw(st.floats(0.0, 1.0)),
+        "steps": draw(st.integers(1, 1000)),
+        "scale": draw(st.floats(0.01, 100.0)),
+        "offset": draw(st.floats(0.01, 100.0)),
+        "times": draw(st.lists(st.integers(0, 3000), min_size=1, max_size=20)),
+    }
+
+
+def _plain_data(schedule: Any, name: str) -> None:
+    """A schedule is plain data: equal to a copy of itself, hashable, and printed as Python."""
+    cls = type(schedule)
+    try:
+        again = eval(repr(schedule), {cls.__name__: cls})  # noqa: S307 - the schedule's own repr
+        hash(schedule)
+    except Exception as err:
+        raise TheoremViolation(
+            f"{name} returned {schedule!r}, which is not plain data ({type(err).__name__}: {err})"
+        ) from None
+    if again != schedule or hash(again) != hash(schedule):
+        raise TheoremViolation(
+            f"{name}: {schedule!r} printed as Python and read back is not equal to itself"
+        )
+
+
+@theorem(
+    id="step-size-schedules",
+    title="The schedules give the step sizes and exploration rates they name",
+    statement=r"""
+For every $t \ge 0$: `constant_schedule(v)` gives $v$; `linear_schedule(a, b, n)` gives
+$a + (b - a)\min(t, n)/n$, so it starts at $a$, reaches $b$ at $t = n$ and stays there, and
+never leaves the interval between $a$ and $b$; `inverse_schedule(c, k_0)` gives
+$\min(1, c/(t + k_0))$, non-increasing in $t$. With $c = k_0 = 1$ that is
+$\alpha_t = 1/(t + 1)$, which satisfies the Robbins-Monro conditions
+$\sum_t \alpha_t = \infty$ and $\sum_t \alpha_t^2 = \pi^2/6 < \infty$ (sympy sums both).
+Each schedule is plain data, so that the grader can send it to another process: equal to a
+copy of itself, hashable, and printed as Python that reads back as an equal schedule.
+""",
+    source="Sutton & Barto (2018), section 2.5, equation (2.7); Robbins and Monro (1951); "
+    "Singh, Jaakkola, Littman and Szepesvari (2000), GLIE exploration",
+    uses=("constant_schedule", "linear_schedule", "inverse_schedule"),
+    strategy=_schedule_examples(),
+    chapter="bandits",
+)
+def check_step_size_schedules(ex: dict[str, Any], impl: Any) -> None:
+    a, b, n, c, k0 = ex["start"], ex["end"], ex["steps"], ex["scale"], ex["offset"]
+    schedules = {
+        f"constant_schedule({a!r})": (
+            call(impl, "constant_schedule", a), lambda t: a,
+        ),
+        f"linear_schedule({a!r}, {b!r}, {n})": (
+            call(impl, "linear_schedule", a, b, n), lambda t: a + (b - a) * min(t, n) / n,
+        ),
+        f"inverse_schedule({c!r}, {k0!r})": (
+            call(impl, "inverse_schedule", c, k0), lambda t: min(1.0, c / (t + k0)),
+        ),
+    }  # fmt: skip
+    times = sorted(set(ex["times"]) | {0, n})
+    for name, (schedule, formula) in schedules.items():
+        _plain_data(schedule, name)
+        values = [float(schedule(t)) for t in times]
+        for t, v in zip(times, values, strict=True):
+            if not math.isclose(v, formula(t), rel_tol=1e-12, abs_tol=1e-15):
+                raise TheoremViolation(f"{name}({t}) = {v!r}, but the formula gives {formula(t)!r}")
+    lo, hi = min(a, b), max(a, b)
+    linear = schedules[f"linear_schedule({a!r}, {b!r}, {n})"][0]
+    if not all(lo - 1e-15 <= float(linear(t)) <= hi + 1e-15 for t in times):
+        raise TheoremViolation(f"linear_schedule({a!r}, {b!r}, {n}) leaves [{lo}, {hi}]")
+    inverse = schedules[f"inverse_schedule({c!r}, {k0!r})"][0]
+    if any(float(inverse(t1)) < float(inverse(t2)) for t1, t2 in itertools.pairwise(times)):
+        raise TheoremViolation(f"inverse_schedule({c!r}, {k0!r}) increases somewhere in {times}")
+    rm = call(impl, "inverse_schedule", 1.0, 1.0)
+    if any(float(rm(t)) != 1.0 / (t + 1) for t in times):
+        raise TheoremViolation("inverse_schedule(1, 1) is not 1/(t + 1)")
+    total, squares = _robbins_monro_sums()
+    if total != sympy.oo or squares != sympy.pi**2 / 6:
+        raise TheoremViolation(
+            f"sum 1/(t + 1) = {total} and sum 1/(t + 1)^2 = {squares}: not Robbins-Monro"
+        )
+
+
+@functools.cache
+def _robbins_monro_sums() -> tuple[Any, Any]:
+    """sympy's sums of 1/(t + 1) and 1/(t + 1)^2 over t >= 0 (computed once: a second each)."""
+    t = sympy.symbols("t", integer=True, nonnegative=True)
+    return (
+        sympy.summation(1 / (t + 1), (t, 0, sympy.oo)),
+        sympy.summation(1 / (t + 1) ** 2, (t, 0, sympy.oo)),
+    )
 
 
 # ---------------------------------------------------------------------------- action selection
