@@ -172,3 +172,126 @@ class TicTacToeNoAntiDiagonal(ref.TicTacToe):
         # type: ignore[attr-defined]
         lines = tuple(line for line in self._lines if line != (2, 4, 6))
         object.__setattr__(self, "_lines", lines)
+
+
+# ---------------------------------------------------------------- impartial games
+def nim_sum_or(heaps: Any) -> int:
+    """BUG: | for xor, the bitwise or of the heaps."""
+    return int(np.bitwise_or.reduce(np.asarray(heaps, dtype=np.int64), initial=0))
+
+
+def grundy_mex_from_one(game: Any, state: Any, table: dict | None = None) -> int:
+    """BUG: the mex searched from 1, so a position whose successors all have g > 0 gets
+    the smallest missing positive value (and a terminal position g = 1)."""
+    table = {} if table is None else table
+    key = state[0] if isinstance(game, ref.Nim) else state
+    if key not in table:
+        seen = {
+            grundy_mex_from_one(game, game.next_state(state, a), table)
+            for a in game.legal_actions(state)
+        }
+        table[key] = next(i for i in range(1, len(seen) + 2) if i not in seen)
+    return table[key]
+
+
+def grundy_max_plus_one(game: Any, state: Any, table: dict | None = None) -> int:
+    """BUG: max {g(s')} + 1 for the mex, which skips the gaps below the maximum."""
+    table = {} if table is None else table
+    key = state[0] if isinstance(game, ref.Nim) else state
+    if key not in table:
+        seen = [
+            grundy_max_plus_one(game, game.next_state(state, a), table)
+            for a in game.legal_actions(state)
+        ]
+        table[key] = max(seen, default=-1) + 1
+    return table[key]
+
+
+@dataclass(frozen=True)
+class NimTakesOneLess(ref.Nim):
+    """BUG: action i m + (j - 1) decoded as taking j - 1 objects, one less than it says
+    (the first action of each heap takes nothing)."""
+
+    def next_state(self, state: Any, action: int) -> tuple[tuple[int, ...], int]:
+        heaps, player = super().next_state(state, action)
+        i = action // self._m
+        return (heaps[:i] + (heaps[i] + 1,) + heaps[i + 1 :], player)
+
+
+@dataclass(frozen=True)
+class ConnectFourNoAntiDiagonal(ref.ConnectFour):
+    """BUG: the direction (1, -1) left out, so four on an anti-diagonal never wins."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        lines = tuple(
+            line
+            for line in self._lines  # type: ignore[attr-defined]
+            if line[1] - line[0] != self.cols - 1
+        )
+        object.__setattr__(self, "_lines", lines)
+
+
+@dataclass(frozen=True)
+class ConnectFourStoneOnTop(ref.ConnectFour):
+    """BUG: min for max, the stone lands in the highest empty cell of the column (row 0 is
+    the top), not the lowest."""
+
+    def next_state(self, state: Any, action: int) -> tuple[int, ...]:
+        c = ref.games._check_action(self, state, action)
+        r = min(r for r in range(self.rows) if state[r * self.cols + c] == 0)
+        s = list(state)
+        s[r * self.cols + c] = 1 + self.to_play(state)
+        return tuple(s)
+
+
+# ---------------------------------------------------------------- AlphaZero's helpers
+def visit_policy_power_tau(counts: Any, temperature: float) -> np.ndarray:
+    """BUG: N^tau for N^(1/tau)."""
+    n = np.asarray(counts, dtype=float)
+    if temperature == 0:
+        best = n == n.max()
+        return best / best.sum()
+    w = (n / n.max()) ** temperature
+    return w / w.sum()
+
+
+def visit_policy_first_argmax(counts: Any, temperature: float) -> np.ndarray:
+    """BUG: at tau = 0 all the probability on the first most visited move, ties lost."""
+    if temperature == 0:
+        n = np.asarray(counts, dtype=float)
+        return np.eye(n.size)[int(np.argmax(n))]
+    return ref.visit_policy(counts, temperature)
+
+
+def visit_policy_overflows(counts: Any, temperature: float) -> np.ndarray:
+    """BUG: N^(1/tau) without dividing by max N first: inf / inf = nan at small tau."""
+    n = np.asarray(counts, dtype=float)
+    if temperature == 0:
+        return ref.visit_policy(counts, 0.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        w = n ** (1.0 / temperature)
+        return w / w.sum()
+
+
+def dirichlet_noise_swapped(
+    priors: Any, alpha: float, epsilon: float, rng: np.random.Generator
+) -> np.ndarray:
+    """BUG: epsilon and 1 - epsilon swapped, epsilon P + (1 - epsilon) eta."""
+    p = np.asarray(priors, dtype=float)
+    return epsilon * p + (1.0 - epsilon) * rng.dirichlet(np.full(p.size, float(alpha)))
+
+
+def dirichlet_noise_alpha_ignored(
+    priors: Any, alpha: float, epsilon: float, rng: np.random.Generator
+) -> np.ndarray:
+    """BUG: eta ~ Dirichlet(1, ..., 1), uniform on the simplex whatever alpha is."""
+    return ref.dirichlet_noise(priors, 1.0, epsilon, rng)
+
+
+def dirichlet_noise_unnormalized(
+    priors: Any, alpha: float, epsilon: float, rng: np.random.Generator
+) -> np.ndarray:
+    """BUG: eta the Gamma(alpha) draws themselves, not divided by their sum."""
+    p = np.asarray(priors, dtype=float)
+    return (1.0 - epsilon) * p + epsilon * rng.gamma(float(alpha), size=p.size)

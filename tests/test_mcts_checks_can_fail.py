@@ -76,6 +76,66 @@ MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
         "the anti-diagonal does not win",
         {"TicTacToe": mm.TicTacToeNoAntiDiagonal},
     ),
+    (
+        "sprague-grundy-nim",
+        "nim_sum with | for xor",
+        {"nim_sum": mm.nim_sum_or},
+    ),
+    (
+        "sprague-grundy-nim",
+        "the mex searched from 1",
+        {"grundy": mm.grundy_mex_from_one},
+    ),
+    (
+        "sprague-grundy-nim",
+        "max + 1 for the mex",
+        {"grundy": mm.grundy_max_plus_one},
+    ),
+    (
+        "sprague-grundy-nim",
+        "a move takes one object less",
+        {"Nim": mm.NimTakesOneLess},
+    ),
+    (
+        "connect-four-ends-at-four-in-a-row",
+        "the anti-diagonal direction left out",
+        {"ConnectFour": mm.ConnectFourNoAntiDiagonal},
+    ),
+    (
+        "connect-four-ends-at-four-in-a-row",
+        "the stone lands on top",
+        {"ConnectFour": mm.ConnectFourStoneOnTop},
+    ),
+    (
+        "visit-policy-is-tempered-counts",
+        "N^tau for N^(1/tau)",
+        {"visit_policy": mm.visit_policy_power_tau},
+    ),
+    (
+        "visit-policy-is-tempered-counts",
+        "ties lost at tau = 0",
+        {"visit_policy": mm.visit_policy_first_argmax},
+    ),
+    (
+        "visit-policy-is-tempered-counts",
+        "overflow at small tau",
+        {"visit_policy": mm.visit_policy_overflows},
+    ),
+    (
+        "dirichlet-noise-mixes-the-prior",
+        "epsilon and 1 - epsilon swapped",
+        {"dirichlet_noise": mm.dirichlet_noise_swapped},
+    ),
+    (
+        "dirichlet-noise-mixes-the-prior",
+        "alpha ignored",
+        {"dirichlet_noise": mm.dirichlet_noise_alpha_ignored},
+    ),
+    (
+        "dirichlet-noise-mixes-the-prior",
+        "the noise not normalized",
+        {"dirichlet_noise": mm.dirichlet_noise_unnormalized},
+    ),
 ]
 
 

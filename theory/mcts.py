@@ -5,24 +5,28 @@ Every check raises TheoremViolation when its statement is false for ``impl``;
 is plain minimax, written here over the explicit trees of :class:`reference.TreeGame`
 (the inputs: a game tree is data, like an MDP), never the implementation's own search.
 
-Randomness comes from a seed in the example, so a counterexample replays exactly. The one
-statistical check, ``uct-finds-minimax``, states its bound: see :data:`UCT_RUNS`.
+Randomness comes from a seed in the example, so a counterexample replays exactly. The two
+statistical checks state their bounds: ``uct-finds-minimax`` (see :data:`UCT_RUNS`) and
+``dirichlet-noise-mixes-the-prior`` (see :data:`DIRICHLET_DELTA`). The games' rules (Nim,
+Connect Four, tic-tac-toe) are written out here too, independently of ``reference.games``.
 """
 
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from functools import cache
 from typing import Any
 
 import numpy as np
+import scipy.stats
 import sympy
 from hypothesis import strategies as st
 
 import reference as ref
 
 from . import symbolic_bandits as sb
-from ._judging import call, fmt
+from ._judging import call, fmt, vector
 from .registry import TheoremViolation, theorem
 
 NOTES = (
@@ -655,3 +659,481 @@ def check_negamax(ex: dict[str, Any], impl: Any) -> None:
         raise TheoremViolation(
             f"tic-tac-toe from the empty board has value {got!r}, not 0 (a draw)"
         )
+
+
+# ---------------------------------------------------------------------------- impartial games
+BOUTON = "Bouton (1901), Nim, a game with a complete mathematical theory, Annals of Mathematics 3"
+SPRAGUE_GRUNDY = (
+    "Sprague (1935), Uber mathematische Kampfspiele; Grundy (1939), Mathematics and games; "
+    "Berlekamp, Conway and Guy (2001), Winning Ways, chapter 2"
+)
+
+
+def _nim_children(heaps: tuple[int, ...]) -> list[tuple[int, ...]]:
+    """Nim's rules, written out here: take any positive number of objects from one heap."""
+    return [
+        heaps[:i] + (h - k,) + heaps[i + 1 :]
+        for i, h in enumerate(heaps)
+        for k in range(1, h + 1)
+    ]
+
+
+@cache
+def _nim_wins(heaps: tuple[int, ...]) -> bool:
+    """Whether the player to move wins Nim at ``heaps``, by brute-force negamax on the rules
+    above: some move leaves a position the opponent loses (at the empty position, none does)."""
+    return any(not _nim_wins(child) for child in _nim_children(heaps))
+
+
+@cache
+def _nim_mex(heaps: tuple[int, ...]) -> int:
+    """The Grundy number by its definition, mex {g(s') : s' a successor}, on the rules above."""
+    seen = {_nim_mex(child) for child in _nim_children(heaps)}
+    g = 0
+    while g in seen:
+        g += 1
+    return g
+
+
+def _xor(heaps: tuple[int, ...]) -> int:
+    out = 0
+    for h in heaps:
+        out ^= h
+    return out
+
+
+@st.composite
+def _nim_examples(draw: Any) -> dict[str, Any]:
+    n = draw(st.integers(1, 4))
+    # Four heaps of up to 7 are 4096 positions for grundy to solve: at most 5 then.
+    heaps = draw(st.lists(st.integers(0, 7 if n < 4 else 5), min_size=n, max_size=n))
+    return {
+        "heaps": heaps,
+        "moves": draw(st.lists(st.integers(0, 27), max_size=28)),
+    }
+
+
+@theorem(
+    id="sprague-grundy-nim",
+    title="A Nim position's Grundy number is the xor of its heaps, nonzero exactly when the mover wins",
+    statement=r"""
+In Nim under normal play (take any positive number of objects from one heap; whoever cannot
+move loses) the Sprague-Grundy number $g(s) = \operatorname{mex}\{g(s') : s \to s'\}$ of
+heaps $h_1, \dots, h_n$ is the nim-sum $h_1 \oplus h_2 \oplus \dots \oplus h_n$ (bitwise
+xor), and the player to move wins exactly when it is nonzero. Checked at every position of
+random plays from 1 to 3 heaps of sizes 0 to 7 (or 4 heaps of up to 5): `nim_sum` is the
+xor, `grundy` on `Nim` is the mex of the rules written in the check, and the mover wins by
+brute-force negamax on those rules iff $g(s) \ne 0$; `Nim`'s legal moves (taking $j$ from heap $i$ is action
+$i m + j - 1$, $m$ the largest initial heap, in increasing order), successors, player to
+move, end and payoff ($-1$ to the player to move at the empty position) are the rules'.
+""",
+    source=f"{BOUTON}; {SPRAGUE_GRUNDY}",
+    uses=("nim_sum", "grundy", "Nim"),
+    strategy=_nim_examples(),
+    chapter="mcts",
+)
+def check_sprague_grundy_nim(ex: dict[str, Any], impl: Any) -> None:
+    heaps0 = tuple(int(h) for h in ex["heaps"])
+    m = max(1, *heaps0)
+    game = call(impl, "Nim", heaps0)
+    state = game.initial_state()
+    heaps, player = heaps0, 0
+    for step in range(len(ex["moves"]) + 1):
+        where = f"Nim{heaps0} after {step} moves, at heaps {heaps} (player {player} to move)"
+        if state != (heaps, player):
+            raise TheoremViolation(
+                f"{where}: the game's state is {state!r}, the rules give {(heaps, player)!r}"
+            )
+        want = _xor(heaps)
+        if _nim_mex(heaps) != want:  # the theorem itself, on the rules written here
+            raise TheoremViolation(
+                f"{where}: the mex of the rules is {_nim_mex(heaps)}, the xor {want}"
+            )
+        if _nim_wins(heaps) != (want != 0):
+            raise TheoremViolation(
+                f"{where}: negamax says the mover {'wins' if _nim_wins(heaps) else 'loses'}, "
+                f"the xor is {want}"
+            )
+        got = call(impl, "nim_sum", list(heaps))
+        if (
+            isinstance(got, bool)
+            or not isinstance(got, (int, np.integer))
+            or got != want
+        ):
+            raise TheoremViolation(
+                f"{where}: nim_sum({list(heaps)}) = {got!r}, the xor is {want}"
+            )
+        g = call(impl, "grundy", game, state)
+        if isinstance(g, bool) or not isinstance(g, (int, np.integer)) or g != want:
+            raise TheoremViolation(
+                f"{where}: grundy = {g!r}; mex over the successors gives {want}, and the mover "
+                f"{'wins' if want else 'loses'} by negamax"
+            )
+        if game.to_play(state) != player:
+            raise TheoremViolation(f"{where}: to_play = {game.to_play(state)!r}")
+        moves = {
+            i * m + j - 1: heaps[:i] + (h - j,) + heaps[i + 1 :]
+            for i, h in enumerate(heaps)
+            for j in range(1, h + 1)
+        }
+        legal = tuple(game.legal_actions(state))
+        if legal != tuple(sorted(moves)):
+            raise TheoremViolation(
+                f"{where}: legal_actions = {legal}; the moves (heap i, taking j) encoded "
+                f"i * {m} + j - 1 are {tuple(sorted(moves))}"
+            )
+        for a, after in moves.items():
+            nxt = game.next_state(state, a)
+            if nxt != (after, 1 - player):
+                i, j = divmod(a, m)
+                raise TheoremViolation(
+                    f"{where}: action {a} (take {j + 1} from heap {i}) leads to {nxt!r}, the rules "
+                    f"to {(after, 1 - player)!r}"
+                )
+        terminal = game.is_terminal(state)
+        if terminal != (not moves):
+            raise TheoremViolation(f"{where}: is_terminal = {terminal!r}")
+        if not moves:
+            pay = (game.outcome(state, player), game.outcome(state, 1 - player))
+            if pay != (-1.0, 1.0):
+                raise TheoremViolation(
+                    f"{where}: the payoffs to the mover and the other player are {pay}; the "
+                    f"player who took the last object wins: (-1, 1)"
+                )
+            return
+        if step < len(ex["moves"]):
+            a = sorted(moves)[ex["moves"][step] % len(moves)]
+            state, heaps, player = game.next_state(state, a), moves[a], 1 - player
+
+
+# ---------------------------------------------------------------------------- Connect Four
+ALLIS = (
+    "Allis (1988), A knowledge-based approach of Connect-Four, section 2 (the rules)"
+)
+
+
+def _c4_lines(board: list[list[int]]) -> list[str]:
+    """Every row, column, diagonal and anti-diagonal of the board, as strings of 0, 1 and 2."""
+    rows, cols = len(board), len(board[0])
+    out = ["".join(map(str, row)) for row in board]
+    out += ["".join(str(board[r][c]) for r in range(rows)) for c in range(cols)]
+    for d in range(-rows, cols + 1):  # c - r = d, down and to the right
+        out.append(
+            "".join(str(board[r][r + d]) for r in range(rows) if 0 <= r + d < cols)
+        )
+    for d in range(rows + cols):  # r + c = d, down and to the left
+        out.append(
+            "".join(str(board[r][d - r]) for r in range(rows) if 0 <= d - r < cols)
+        )
+    return out
+
+
+def _c4_winner(board: list[list[int]]) -> int | None:
+    """The player (0 or 1) with four stones in a row on some line, or None."""
+    lines = _c4_lines(board)
+    for player in (0, 1):
+        if any(str(player + 1) * 4 in line for line in lines):
+            return player
+    return None
+
+
+@st.composite
+def _c4_examples(draw: Any) -> dict[str, Any]:
+    rows, cols = draw(st.sampled_from([(4, 4), (4, 4), (4, 5), (5, 4), (5, 5), (6, 7)]))
+    return {
+        "rows": rows,
+        "cols": cols,
+        "moves": draw(
+            st.lists(
+                st.integers(0, cols - 1), min_size=rows * cols, max_size=rows * cols
+            )
+        ),
+    }
+
+
+@theorem(
+    id="connect-four-ends-at-four-in-a-row",
+    title="In ConnectFour stones fall to the lowest empty cell and the game ends at the first four in a line",
+    statement=r"""
+On an $r \times c$ board (4 x 4 to the standard 6 x 7) a move of `ConnectFour` drops the
+mover's stone into the lowest empty cell of a column that is not full; the game ends,
+won by the player who just moved, at the first move that completes four of a player's
+stones in a row, a column, a diagonal or an anti-diagonal, and otherwise as a draw when
+the board is full; the payoff is $+1$ to the winner, $-1$ to the loser, $0$ to both in a
+draw. Checked move by move on random games against a board written in the check, whose
+winner is found by scanning every line of each of the four directions for four equal stones:
+the state, `winner`, `is_terminal`, `legal_actions` (the columns that are not full, none once
+the game is over), `to_play` and `outcome` agree with it at every position.
+""",
+    source=f"{ALLIS}; {NOTES}",
+    uses=("ConnectFour",),
+    strategy=_c4_examples(),
+    chapter="mcts",
+)
+def check_connect_four(ex: dict[str, Any], impl: Any) -> None:
+    rows, cols = ex["rows"], ex["cols"]
+    game = call(impl, "ConnectFour", rows=rows, cols=cols)
+    state = game.initial_state()
+    board = [[0] * cols for _ in range(rows)]  # row 0 at the top
+    played: list[int] = []
+    for step in range(rows * cols + 1):
+        player = step % 2
+        flat = tuple(x for row in board for x in row)
+        where = f"ConnectFour(rows={rows}, cols={cols}) after the columns {played}"
+        if tuple(state) != flat:
+            raise TheoremViolation(
+                f"{where}: the state is {state!r}; the stones fall to {flat} (row 0 at the top)"
+            )
+        w = _c4_winner(board)
+        if w is not None and w != 1 - player:
+            raise TheoremViolation(
+                f"{where}: the rules let the game go on after a line"
+            )
+        full = all(board[0])
+        got_w = game.winner(state)
+        if got_w != w:
+            raise TheoremViolation(
+                f"{where}: winner = {got_w!r}; scanning the lines gives {w!r}\n"
+                + "\n".join("".join(".XO"[x] for x in row) for row in board)
+            )
+        over = w is not None or full
+        if game.is_terminal(state) != over:
+            raise TheoremViolation(
+                f"{where}: is_terminal = {game.is_terminal(state)!r}; four in a line: {w is not None}, "
+                f"full board: {full}"
+            )
+        open_cols = () if over else tuple(c for c in range(cols) if board[0][c] == 0)
+        if tuple(game.legal_actions(state)) != open_cols:
+            raise TheoremViolation(
+                f"{where}: legal_actions = {game.legal_actions(state)}, the rules give {open_cols}"
+            )
+        if game.to_play(state) != player:
+            raise TheoremViolation(
+                f"{where}: to_play = {game.to_play(state)!r}, not {player}"
+            )
+        if over:
+            pay = (game.outcome(state, 0), game.outcome(state, 1))
+            want = (0.0, 0.0) if w is None else ((1.0, -1.0) if w == 0 else (-1.0, 1.0))
+            if pay != want:
+                raise TheoremViolation(
+                    f"{where}: the payoffs to players 0 and 1 are {pay}, the rules give {want}"
+                )
+            return
+        c = open_cols[ex["moves"][step] % len(open_cols)]
+        r = max(r for r in range(rows) if board[r][c] == 0)
+        board[r][c] = player + 1
+        played.append(c)
+        state = game.next_state(state, c)
+
+
+# ---------------------------------------------------------------------------- AlphaZero's helpers
+SILVER_ZERO = "Silver et al. (2017), Mastering the game of Go without human knowledge (AlphaGo Zero), Methods"
+
+
+def _tempered(counts: list[int], tau: float) -> list[float]:
+    """N^(1/tau) / sum N^(1/tau), in log space: log w = (ln N - ln max N) / tau (w = 1 at a
+    maximum, 0 at N = 0); tau = 0 is the even split between the maxima."""
+    top = max(counts)
+    if tau == 0:
+        best = [n == top for n in counts]
+        return [b / sum(best) for b in best]
+    w = [
+        1.0
+        if n == top
+        else (0.0 if n == 0 else math.exp((math.log(n) - math.log(top)) / tau))
+        for n in counts
+    ]
+    return [x / math.fsum(w) for x in w]
+
+
+def _tempered_exact(counts: list[int], m: int) -> list[Fraction]:
+    """N^m / sum N^m in exact rationals (tau = 1/m)."""
+    w = [Fraction(n) ** m for n in counts]
+    total = sum(w)
+    return [x / total for x in w]
+
+
+@st.composite
+def _visit_examples(draw: Any) -> dict[str, Any]:
+    top = draw(st.sampled_from([2, 5, 50, 10**6]))  # small: ties and zeros are common
+    counts = draw(st.lists(st.integers(0, top), min_size=1, max_size=6).filter(any))
+    tau = draw(
+        st.one_of(
+            st.just(0.0),
+            st.sampled_from([1.0, 0.5, 0.25, 2.0, 1e-300, 1e-12, 1e12, 1e300]),
+            st.integers(1, 400).map(lambda m: 1.0 / m),
+            st.floats(1e-3, 1e3),
+        )
+    )
+    return {"counts": counts, "temperature": tau}
+
+
+@theorem(
+    id="visit-policy-is-tempered-counts",
+    title="AlphaZero's move distribution is the visit counts raised to 1/tau, normalized",
+    statement=r"""
+For root visit counts $N(a) \ge 0$, not all $0$, and a temperature $\tau > 0$,
+`visit_policy` is $\pi(a) = N(a)^{1/\tau} / \sum_b N(b)^{1/\tau}$: a distribution, equal
+to $N(a) / \sum_b N(b)$ at $\tau = 1$, tending to the even split over the most visited moves
+as $\tau \to 0$ (which is its value at $\tau = 0$) and to the even split over the visited
+moves as $\tau \to \infty$. Checked to relative error $10^{-9}$ against the powers computed
+in the check in log space, $\log \pi(a) = (\ln N(a) - \ln \max_b N(b)) / \tau$ up to
+normalization, and in exact rationals when $1/\tau$ is an integer up to $400$; on counts of
+1 to 6 moves with ties and zeros, counts up to $10^6$, and $\tau$ from $10^{-300}$ to $10^{300}$.
+""",
+    source=f"{SILVER_ZERO}, 'Play'; Silver et al. (2018), AlphaZero",
+    uses=("visit_policy",),
+    strategy=_visit_examples(),
+    chapter="mcts",
+)
+def check_visit_policy(ex: dict[str, Any], impl: Any) -> None:
+    counts, tau = [int(n) for n in ex["counts"]], float(ex["temperature"])
+    k = len(counts)
+    where = f"visit_policy({counts}, temperature={tau!r})"
+    out = call(impl, "visit_policy", np.array(counts), tau)
+    pi = vector(out, k, where)
+    if np.any(pi < 0) or abs(math.fsum(pi) - 1.0) > 1e-12:
+        raise TheoremViolation(
+            f"{where} = {fmt(pi)} is not a distribution (sum {math.fsum(pi)!r})"
+        )
+    want = np.array(_tempered(counts, tau))
+    if tau == 0 and not np.array_equal(pi, want):
+        raise TheoremViolation(
+            f"{where} = {fmt(pi)}; at tau = 0 it is the even split {fmt(want)} over the most visited"
+        )
+    if not np.allclose(pi, want, rtol=1e-9, atol=1e-15):
+        raise TheoremViolation(
+            f"{where} = {fmt(pi)}; N^(1/tau) / sum N^(1/tau) = {fmt(want)} (in log space)"
+        )
+    inv = 1.0 / tau if tau > 0 else math.inf
+    if tau > 0 and abs(inv - round(inv)) < 1e-9 and 1 <= round(inv) <= 400:
+        exact = _tempered_exact(counts, round(inv))
+        if any(
+            abs(Fraction(float(p)) - q) > 1e-9 * q + Fraction(1, 10**15)
+            for p, q in zip(pi, exact, strict=True)
+        ):
+            raise TheoremViolation(
+                f"{where} = {fmt(pi)}; N^{round(inv)} / sum N^{round(inv)} = "
+                f"{fmt([float(q) for q in exact])} (exact)"
+            )
+    if tau == 1.0 and not np.allclose(pi * sum(counts), counts, rtol=1e-12, atol=1e-9):
+        raise TheoremViolation(f"{where} = {fmt(pi)} is not proportional to the counts")
+
+
+#: dirichlet-noise-mixes-the-prior: draws per example, and the bound on the probability that a
+#: correct implementation fails one example (split evenly between the Hoeffding test of the
+#: means and the chi-square tests of the marginals).
+DIRICHLET_DRAWS = 1000
+DIRICHLET_DELTA = 1e-6
+
+
+@st.composite
+def _dirichlet_examples(draw: Any) -> dict[str, Any]:
+    k = draw(st.integers(1, 6))
+    kind = draw(st.sampled_from(["uniform", "one-hot", "weights"]))
+    if kind == "uniform":
+        prior = [1.0 / k] * k
+    elif kind == "one-hot":
+        i = draw(st.integers(0, k - 1))
+        prior = [float(j == i) for j in range(k)]
+    else:
+        w = draw(st.lists(st.integers(0, 10), min_size=k, max_size=k).filter(any))
+        prior = [x / sum(w) for x in w]
+    return {
+        "prior": prior,
+        "alpha": draw(
+            st.one_of(st.sampled_from([0.03, 0.3, 1.0, 10.0 / k]), st.floats(0.01, 20))
+        ),
+        "epsilon": draw(
+            st.one_of(st.sampled_from([0.0, 0.25, 1.0]), st.floats(0.05, 1))
+        ),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+@theorem(
+    id="dirichlet-noise-mixes-the-prior",
+    title="AlphaZero's root noise is the prior mixed with a Dirichlet(alpha) draw",
+    statement=r"""
+`dirichlet_noise` returns $(1 - \epsilon) p + \epsilon \eta$ with
+$\eta \sim \mathrm{Dir}(\alpha, \dots, \alpha)$ over the same $k$ moves: a distribution
+with $(1 - \epsilon) p \le$ noisy $\le (1 - \epsilon) p + \epsilon$ entrywise, exactly $p$
+at $\epsilon = 0$; over $M = 1000$ draws each entry's mean is within
+$\epsilon \sqrt{\ln(4k / \delta) / (2M)}$ of $(1 - \epsilon) p(a) + \epsilon / k$ (Hoeffding,
+each draw lying in an interval of width $\epsilon$; union over the $2k$ one-sided bounds,
+$\delta = 10^{-6}$), and for $\epsilon \ge 0.05$ and $k \ge 2$ each recovered
+$\eta(a) = (\text{noisy}(a) - (1 - \epsilon) p(a)) / \epsilon$ passes a chi-square test
+(scipy) of its marginal $\mathrm{Beta}(\alpha, (k - 1)\alpha)$ on up to 10 bins of equal
+probability at level $\delta / (2k)$. So a correct implementation fails an example with
+probability at most about $\delta$.
+""",
+    source=f"{SILVER_ZERO}, 'Self-play' (epsilon = 0.25); Silver et al. (2018), AlphaZero; "
+    "Hoeffding (1963), Theorem 2",
+    uses=("dirichlet_noise",),
+    strategy=_dirichlet_examples(),
+    chapter="mcts",
+)
+def check_dirichlet_noise(ex: dict[str, Any], impl: Any) -> None:
+    p, alpha, eps = (
+        np.array(ex["prior"], dtype=float),
+        float(ex["alpha"]),
+        float(ex["epsilon"]),
+    )
+    k, M = p.size, DIRICHLET_DRAWS
+    where = f"dirichlet_noise({fmt(p)}, alpha={alpha!r}, epsilon={eps!r})"
+    rng = np.random.default_rng(ex["seed"])
+    draws = np.array(
+        [
+            vector(call(impl, "dirichlet_noise", p.copy(), alpha, eps, rng), k, where)
+            for _ in range(M if eps > 0 else 20)
+        ]
+    )
+    low, high = (1.0 - eps) * p, (1.0 - eps) * p + eps
+    bad = (
+        (np.abs(draws.sum(axis=1) - 1.0) > 1e-9)
+        | np.any(draws < low - 1e-12, axis=1)
+        | np.any(draws > high + 1e-12, axis=1)
+    )
+    if eps == 0.0:
+        bad |= np.any(np.abs(draws - p) > 1e-15, axis=1)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise TheoremViolation(
+            f"draw {i} of {where} = {fmt(draws[i])} (sum {math.fsum(draws[i])!r}): not a "
+            f"distribution between (1 - eps) p = {fmt(low)} and (1 - eps) p + eps"
+            + (", and not the prior, at epsilon = 0" if eps == 0.0 else "")
+        )
+    if eps == 0.0:
+        return
+    # Hoeffding: P(|mean - E| >= t) <= 2 exp(-2 M t^2 / eps^2) per entry; 2k exp(...) = delta/2.
+    t = eps * math.sqrt(math.log(4 * k / DIRICHLET_DELTA) / (2 * M))
+    want = (1.0 - eps) * p + eps / k
+    mean = draws.mean(axis=0)
+    if np.any(np.abs(mean - want) > t):
+        raise TheoremViolation(
+            f"the mean of {M} draws of {where} is {fmt(mean)}; E = (1 - eps) p + eps / k = {fmt(want)}, "
+            f"and Hoeffding allows {t:.4f} (failure probability {DIRICHLET_DELTA / 2:g})"
+        )
+    if k == 1 or eps < 0.05:
+        return
+    eta = (draws - (1.0 - eps) * p) / eps
+    marginal = scipy.stats.beta(alpha, (k - 1) * alpha)
+    # Bins of equal probability; edges within 1e-9 of 0 or 1 are dropped, where rounding in
+    # the mixture (about 1e-16 / eps) could move a draw across them.
+    edges = np.unique(marginal.ppf(np.linspace(0.1, 0.9, 9)))
+    edges = edges[(edges > 1e-9) & (edges < 1 - 1e-9)]
+    if edges.size == 0:
+        return
+    probs = np.diff(np.concatenate([[0.0], marginal.cdf(edges), [1.0]]))
+    for a in range(k):
+        observed = np.histogram(
+            eta[:, a], np.concatenate([[-np.inf], edges, [np.inf]])
+        )[0]
+        test = scipy.stats.chisquare(observed, M * probs)
+        if test.pvalue < DIRICHLET_DELTA / (2 * k):
+            raise TheoremViolation(
+                f"{where}: over {M} draws the noise eta({a}) = (noisy - (1 - eps) p) / eps falls in the "
+                f"bins {fmt(np.concatenate([[0.0], edges, [1.0]]))} {observed.tolist()} times, where "
+                f"Beta({alpha:g}, {(k - 1) * alpha:g}) expects {fmt(M * probs)}: chi-square p-value "
+                f"{test.pvalue:.2e} < {DIRICHLET_DELTA / (2 * k):.1e}"
+            )
