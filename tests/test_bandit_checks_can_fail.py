@@ -269,6 +269,14 @@ def gaussian_posterior_mean_unweighted(
     ), v
 
 
+def greedy_probs_first_only(q: Any) -> np.ndarray:
+    """BUG: all the mass on the first maximizer (np.argmax) instead of the even split."""
+    arr = np.asarray(q, dtype=float)
+    out = np.zeros_like(arr)
+    np.put_along_axis(out, np.argmax(arr, axis=-1)[..., None], 1.0, axis=-1)
+    return out
+
+
 # ---------------------------------------------------------------- schedules
 @dataclass
 class MutableLinearSchedule:
@@ -315,6 +323,11 @@ def constant_schedule_decays(value: float) -> Any:
 
 
 MUTANTS = [
+    (
+        "epsilon-greedy-probabilities",
+        "greedy on the first maximizer",
+        {"greedy_probs": greedy_probs_first_only},
+    ),
     ("step-size-schedules", "unfrozen dataclass", {"linear_schedule": linear_schedule_mutable}),
     ("step-size-schedules", "decay never stops", {"linear_schedule": linear_schedule_never_stops}),
     ("step-size-schedules", "inverse off by one", {"inverse_schedule": inverse_schedule_off_by_one}),

@@ -211,6 +211,22 @@ class SumTreeProportionalToSquares(ref.SumTree):
         super().update(index, float(priority) ** 2)
 
 
+class SumTreeUnstratified(ref.SumTree):
+    """BUG: the B masses drawn uniformly over [0, T), not one from each stratum."""
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
+        return self.find(rng.random(batch_size) * self.total)
+
+
+class SumTreeStrataOffByOne(ref.SumTree):
+    """BUG: the k-th mass from stratum k + 1 (clipped to the total), so the first stratum is
+    never drawn and the last twice."""
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
+        u = (np.arange(batch_size) + 1 + rng.random(batch_size)) * (self.total / batch_size)
+        return self.find(np.minimum(u, self.total))
+
+
 # ---------------------------------------------------------------- distributional Bellman operator
 def backup_without_gamma(mdp: Any, policy: Any, atoms: Any, probs: Any) -> Any:
     """BUG: the successor's return is not discounted: R + Z(S') instead of R + gamma Z(S')."""
@@ -474,6 +490,8 @@ MUTANTS = [
         "leaves store p squared",
         {"SumTree": SumTreeProportionalToSquares},
     ),
+    ("sum-tree-invariant", "unstratified sample", {"SumTree": SumTreeUnstratified}),
+    ("sum-tree-invariant", "strata off by one", {"SumTree": SumTreeStrataOffByOne}),
     (
         "per-sampling-distribution",
         "mass not reduced going right",

@@ -142,7 +142,7 @@ def test_the_theorem_command_passes_on_the_reference_and_records_what_it_calls(
         sys.executable,
         "-m",
         "tools.mutate.run_theorems",
-        "reference/exploration.py",
+        "reference/games.py",
         "--examples",
         "3",
     ]
@@ -157,12 +157,12 @@ def test_the_theorem_command_passes_on_the_reference_and_records_what_it_calls(
     assert done.returncode == 0, done.stdout + done.stderr
     assert done.stdout.startswith("SURVIVED 3 theorems")
     first_lines = json.loads(reached.read_text())
-    source = (ROOT / "reference" / "exploration.py").read_text().splitlines()
+    source = (ROOT / "reference" / "games.py").read_text().splitlines()
     assert any(
-        source[n - 1].startswith("def epsilon_greedy_probs(") for n in first_lines
+        source[n - 1].startswith("def nim_sum(") for n in first_lines
     )
     assert not any(
-        source[n - 1].startswith("def linear_schedule(") for n in first_lines
+        source[n - 1].startswith("    def render(") for n in first_lines
     )
 
 

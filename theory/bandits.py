@@ -280,9 +280,10 @@ maximizer with probability $(1-\varepsilon)/m + \varepsilon/k$ and every other a
 probability $\varepsilon/k$: with a unique greedy action, $1 - \varepsilon + \varepsilon/k$
 and $\varepsilon/k$. `epsilon_greedy` samples from this distribution (checked on 4000 draws
 per example, with false-failure probability at most $10^{-9}$ by Hoeffding's inequality).
+At $\varepsilon = 0$ it is `greedy_probs`, the even split over the $m$ maximizers.
 """,
     source=f"{NOTES}; Sutton & Barto (2018), section 2.2 and equation (5.2)",
-    uses=("epsilon_greedy_probs", "epsilon_greedy"),
+    uses=("epsilon_greedy_probs", "epsilon_greedy", "greedy_probs"),
     strategy=_action_values(),
     chapter="bandits",
 )
@@ -299,6 +300,13 @@ def check_epsilon_greedy_probabilities(ex: dict[str, Any], impl: Any) -> None:
     if not np.allclose(probs, expected, rtol=0, atol=1e-12):
         raise TheoremViolation(
             f"pi = {fmt(probs)}, expected {fmt(expected)} for q = {fmt(q)}, eps = {eps}"
+        )
+    greedy = np.asarray(call(impl, "greedy_probs", q.copy()), dtype=float)
+    even = best / best.sum(axis=1, keepdims=True)
+    if greedy.shape != q.shape or not np.allclose(greedy, even, rtol=0, atol=1e-12):
+        raise TheoremViolation(
+            f"greedy_probs(q) = {fmt(greedy)}, but the even split over the maximizers of "
+            f"q = {fmt(q)} is {fmt(even)}"
         )
     M = 4000
     rng = np.random.default_rng(ex["seed"])

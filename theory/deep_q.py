@@ -598,7 +598,12 @@ def _tree_operations(draw: Any) -> dict[str, Any]:
             st.tuples(st.integers(0, capacity - 1), priority), min_size=1, max_size=12
         )
     )
-    return {"capacity": capacity, "operations": ops}
+    return {
+        "capacity": capacity,
+        "operations": ops,
+        "batch_size": draw(st.integers(1, 8)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
 
 
 def _tree(impl: Any, capacity: int) -> Any:
@@ -615,7 +620,9 @@ def _tree(impl: Any, capacity: int) -> Any:
     statement=r"""
 After any sequence of inserts, updates and overwrites of priorities $p_i \ge 0$, every internal
 node of the sum tree is the sum of its two children, the leaves are the latest priorities and
-the root is the total priority $\sum_i p_i$.
+the root is the total priority $T = \sum_i p_i$. Its stratified sample of $B$ indices draws
+the $k$-th from the stratum $[kT/B, (k+1)T/B)$: an index of positive priority whose interval
+$[\sum_{j<i} p_j, \sum_{j \le i} p_j)$ meets that stratum.
 """,
     source=f"{NOTES}; {SCHAUL}, appendix B.2.1",
     uses=("SumTree",),
@@ -661,6 +668,34 @@ def check_sum_tree_invariant(ex: dict[str, Any], impl: Any) -> None:
         if abs(tree.total - math.fsum(latest)) > 1e-14 * (1 + math.fsum(latest)):
             raise TheoremViolation(
                 f"after operation {step} the root is {tree.total!r}, the total {math.fsum(latest)!r}"
+            )
+    if not np.array_equal(np.asarray(tree.priorities(), dtype=float), latest):
+        raise TheoremViolation(
+            f"SumTree.priorities() = {fmt(tree.priorities())}, but the priorities are {fmt(latest)}"
+        )
+    _check_stratified_sample(tree, latest, ex["batch_size"], ex["seed"])
+
+
+def _check_stratified_sample(tree: Any, p: np.ndarray, B: int, seed: int) -> None:
+    """``tree.sample(B, rng)``'s k-th index has a positive priority and an interval
+    [c_i, c_i + p_i) of the cumulative priorities that meets the k-th stratum
+    [k T / B, (k + 1) T / B] of the total T (so the indices never decrease)."""
+    total = math.fsum(p)
+    if total <= 0:
+        return
+    got = np.asarray(tree.sample(B, np.random.default_rng(seed)))
+    if got.shape != (B,) or not np.issubdtype(got.dtype, np.integer):
+        raise TheoremViolation(f"SumTree.sample({B}, rng) returned {got!r}, not {B} indices")
+    cum = np.concatenate([[0.0], np.cumsum(p)])
+    slack = 1e-12 * total  # the tree's sums and the strata's bounds, each rounded
+    for k, i in enumerate(got.tolist()):
+        lo, hi = k * total / B, (k + 1) * total / B
+        if not (
+            0 <= i < p.size and p[i] > 0 and cum[i] <= hi + slack and cum[i + 1] >= lo - slack
+        ):
+            raise TheoremViolation(
+                f"SumTree.sample({B}, rng) drew index {i} for stratum {k} = [{lo:.6g}, {hi:.6g}] of the "
+                f"priorities {fmt(p)} (cumulative {fmt(cum)}): its interval does not meet the stratum"
             )
 
 
