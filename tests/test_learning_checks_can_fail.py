@@ -274,6 +274,33 @@ def td_lambda_online_without_lambda(
     return ref.td_lambda_prediction(env, policy, 1.0, *args, **kw)
 
 
+# ---------------------------------------------------------------- TD errors of the control loops
+def double_q_roles_swapped(
+    q_tm1: Any, a_tm1: Any, r_t: Any, discount_t: Any, q_t_value: Any, q_t_selector: Any
+) -> np.ndarray:
+    """BUG: the evaluating table selects and the selecting table evaluates."""
+    return ref.double_q_learning_td_error(q_tm1, a_tm1, r_t, discount_t, q_t_selector, q_t_value)
+
+
+def double_q_ties_to_the_highest(
+    q_tm1: Any, a_tm1: Any, r_t: Any, discount_t: Any, q_t_value: Any, q_t_selector: Any
+) -> np.ndarray:
+    """BUG: ties in the selector go to the highest action (argmax of the reversed row)."""
+    sel = np.asarray(q_t_selector, dtype=float)
+    A = sel.shape[-1]
+    best = A - 1 - np.argmax(sel[..., ::-1], axis=-1)
+    value = np.take_along_axis(np.asarray(q_t_value, dtype=float), best[..., None], axis=-1)[..., 0]
+    q0 = np.take_along_axis(np.asarray(q_tm1, dtype=float), np.asarray(a_tm1)[..., None], axis=-1)
+    return np.asarray(r_t) + np.asarray(discount_t) * value - q0[..., 0]
+
+
+def expected_sarsa_error_negated(
+    q_tm1: Any, a_tm1: Any, r_t: Any, discount_t: Any, q_t: Any, probs_t: Any
+) -> np.ndarray:
+    """BUG: q_tm1[a_tm1] - target, the TD error with its sign flipped."""
+    return -ref.expected_sarsa_td_error(q_tm1, a_tm1, r_t, discount_t, q_t, probs_t)
+
+
 # ---------------------------------------------------------------- n-step loops and traces
 def returns_through_the_end(r_t: Any, discount_t: Any, v_T: float = 0.0) -> np.ndarray:
     """BUG: a zero discount (the step that ends the episode) read as 1, so the return
@@ -329,6 +356,26 @@ def replacing_trace_forgets_the_others(
 
 
 MUTANTS = [
+    (
+        "td-targets-are-backups",
+        "Double Q with one table",
+        {"double_q_learning_td_error": double_q_one_table_td_error},
+    ),
+    (
+        "td-targets-are-backups",
+        "Double Q roles swapped",
+        {"double_q_learning_td_error": double_q_roles_swapped},
+    ),
+    (
+        "td-targets-are-backups",
+        "Double Q ties to the highest action",
+        {"double_q_learning_td_error": double_q_ties_to_the_highest},
+    ),
+    (
+        "td-targets-are-backups",
+        "Expected SARSA TD error negated",
+        {"expected_sarsa_td_error": expected_sarsa_error_negated},
+    ),
     ("n-step-td-loop", "undiscounted returns", {"n_step_td_prediction": n_step_td_undiscounted}),
     (
         "n-step-td-loop",

@@ -458,10 +458,21 @@ the SARSA target $R + \gamma Q(S', A')$ and the Expected SARSA target
 $R + \gamma \sum_{a'} \pi(a' \mid S') Q(S', a')$ both have mean
 $(T^\pi Q)(s, a) = R(s, a) + \gamma \sum_{s'} P_{sa}(s') \sum_{a'} \pi(a' \mid s') Q(s', a')$,
 and the Q-learning target $R + \gamma \max_{a'} Q(S', a')$ has mean
-$(T Q)(s, a) = R(s, a) + \gamma \sum_{s'} P_{sa}(s') \max_{a'} Q(s', a')$.
+$(T Q)(s, a) = R(s, a) + \gamma \sum_{s'} P_{sa}(s') \max_{a'} Q(s', a')$. The TD errors
+are these targets minus $Q(s, a)$ (`expected_sarsa_td_error` among them), and Double
+Q-learning's target $R + \gamma Q_2(S', \arg\max_{a'} Q(S', a'))$, with a second table $Q_2$
+and ties to the lowest action, has mean
+$R(s, a) + \gamma \sum_{s'} P_{sa}(s') Q_2(s', a^*(s'))$; with $Q_2 = Q$ it is Q-learning's.
 """,
-    source=f"{SB}, sections 6.4-6.6, equations (6.7)-(6.9); van Seijen et al. (2009)",
-    uses=("expected_sarsa_target", "sarsa_td_error", "q_learning_td_error"),
+    source=f"{SB}, sections 6.4-6.7, equations (6.7)-(6.10); van Seijen et al. (2009); "
+    "van Hasselt (2010)",
+    uses=(
+        "expected_sarsa_target",
+        "expected_sarsa_td_error",
+        "sarsa_td_error",
+        "q_learning_td_error",
+        "double_q_learning_td_error",
+    ),
     strategy=_mdp_policy_values(),
     chapter="td-control",
 )
@@ -524,6 +535,39 @@ def check_td_targets(ex: dict[str, Any], impl: Any) -> None:
         raise TheoremViolation(
             f"the SARSA target has mean {fmt(mean)}, but T^pi Q = {fmt(expected)}"
         )
+
+    q_tm1 = np.broadcast_to(Q[:, None, None, :], shape + (A,)).copy()
+    es_error = call(
+        impl, "expected_sarsa_td_error", q_tm1.copy(), a_tm1.copy(), r.copy(), d.copy(),
+        q_next.copy(), probs.copy(),
+    )  # fmt: skip
+    es_error = np.asarray(es_error, dtype=float).reshape(shape) + Q[:, :, None]
+    mean = np.einsum("sat,sat->sa", P, es_error)
+    if not _close(mean, expected, tol):
+        raise TheoremViolation(
+            f"the Expected SARSA TD error plus Q has mean {fmt(mean)}, but T^pi Q = {fmt(expected)}"
+        )
+
+    # a second table, and ties: Q rounded to halves has tied actions in most examples
+    Q1 = np.round(2 * Q) / 2
+    Q2 = np.roll(Q, 1, axis=1) - 1.0
+    best = np.array([np.flatnonzero(row == row.max())[0] for row in Q1])  # lowest maximizer
+    want = mdp.R + mdp.gamma * np.einsum("sat,t->sa", P, Q2[np.arange(S), best])
+    for value, target_of, label in ((Q2, want, "Q_2"), (Q1, ref.q_from_v(mdp, Q1.max(axis=1)), "Q")):
+        dq = call(
+            impl, "double_q_learning_td_error",
+            np.broadcast_to(Q1[:, None, None, :], shape + (A,)).copy(), a_tm1.copy(),
+            r.copy(), d.copy(),
+            np.broadcast_to(value[None, None, :, :], shape + (A,)).copy(),
+            np.broadcast_to(Q1[None, None, :, :], shape + (A,)).copy(),
+        )  # fmt: skip
+        dq = np.asarray(dq, dtype=float).reshape(shape) + Q1[:, :, None]
+        mean = np.einsum("sat,sat->sa", P, dq)
+        if not _close(mean, target_of, tol):
+            raise TheoremViolation(
+                f"with the selector Q = {fmt(Q1)} and the evaluator {label} = {fmt(value)}, the "
+                f"Double Q-learning target has mean {fmt(mean)}, but it should be {fmt(target_of)}"
+            )
 
 
 # ---------------------------------------------------------------------------- whole algorithms
