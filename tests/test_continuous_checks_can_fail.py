@@ -587,6 +587,223 @@ MUTANTS = [
 ]
 
 
+# ---------------------------------------------------------------- functions no other theorem calls
+def _sampling_with_values(value):
+    """discretize_by_sampling with each sample's probability given by ``value(m)``."""
+
+    def discretize(sample_next, reward, low, high, resolution, n_actions, gamma, n_samples, rng,
+                   terminal=None):
+        mdp = ref.discretize_by_sampling(
+            sample_next, reward, low, high, resolution, n_actions, gamma, n_samples, rng, terminal
+        )
+        P = mdp.dense_P().copy()
+        S = P.shape[0]
+        end = S - 1 if terminal is not None else S
+        P[:end] *= value(n_samples) * n_samples
+        return ref.TabularMDP(P, mdp.R, mdp.gamma)
+
+    return discretize
+
+
+def sampling_probabilities_one_plus_m(*args, **kwargs):
+    """BUG: vals.append(np.full(N * m, 1.0 + m)): each sample weighs 1 + m, not 1/m."""
+    return _sampling_with_values(lambda m: 1.0 + m)(*args, **kwargs)
+
+
+def sampling_floor_vertex(sample_next, reward, low, high, resolution, n_actions, gamma, n_samples,
+                          rng, terminal=None):
+    """BUG: each sample counted at the vertex below it (floor), not the nearest one."""
+    import reference.continuous as rc
+
+    original = rc.nearest_vertex
+    rc.nearest_vertex = nearest_vertex_floor
+    try:
+        return ref.discretize_by_sampling(
+            sample_next, reward, low, high, resolution, n_actions, gamma, n_samples, rng, terminal
+        )
+    finally:
+        rc.nearest_vertex = original
+
+
+def sampling_terminal_keeps_reward(sample_next, reward, low, high, resolution, n_actions, gamma,
+                                   n_samples, rng, terminal=None):
+    """BUG: terminal vertices keep their reward (R not zeroed where the episode has ended)."""
+    mdp = ref.discretize_by_sampling(
+        sample_next, reward, low, high, resolution, n_actions, gamma, n_samples, rng, terminal
+    )
+    if terminal is None:
+        return mdp
+    X = ref.grid_points(low, high, resolution)
+    R = mdp.R.copy()
+    for a in range(n_actions):
+        R[: X.shape[0], a] = reward(X, a)
+    return ref.TabularMDP(mdp.P, R, mdp.gamma)
+
+
+def cost_states_over_actions(resolution, dim, n_actions, successors=None):
+    """BUG: nnz = S // A * successors (the actions divided, not multiplied)."""
+    out = ref.discretization_cost(resolution, dim, n_actions, successors)
+    S = out["states"]
+    nnz = S // n_actions * (2**dim if successors is None else successors)
+    return {**out, "nonzeros": nnz, "sparse_bytes": 12 * nnz + 4 * (S * n_actions + 1)}
+
+
+def cost_int64_indices(resolution, dim, n_actions, successors=None):
+    """BUG: sparse bytes counted with int64 indices (16 nnz + 8 (S A + 1))."""
+    out = ref.discretization_cost(resolution, dim, n_actions, successors)
+    S, nnz = out["states"], out["nonzeros"]
+    return {**out, "sparse_bytes": 16 * nnz + 8 * (S * n_actions + 1)}
+
+
+def interpolation_to_nearest_vertex(dynamics, reward, low, high, resolution, n_actions, gamma,
+                                    terminal=None):
+    """BUG: the successor put on its nearest vertex (one nonzero per row, not 2^d)."""
+    return discretize_to_nearest_vertex(
+        dynamics, reward, low, high, resolution, n_actions, gamma, terminal
+    )
+
+
+def transitions_actions_shifted(states, actions):
+    """BUG: the actions misaligned by one step (a_{t-1} paired with s_t), np.roll of each sequence."""
+    rolled = [np.roll(np.asarray(a), 1, axis=0) for a in actions]
+    return ref.transitions_from_trajectories(states, rolled)
+
+
+def transitions_across_trajectories(states, actions):
+    """BUG: the trajectories concatenated first, so pairs cross from one into the next."""
+    S = np.concatenate([np.asarray(s, dtype=float) for s in states])
+    A = np.concatenate([np.asarray(a, dtype=float).reshape(len(a), -1) for a in actions])
+    n = A.shape[0]
+    return S[:n], A, S[1 : n + 1]
+
+
+def feature_model_ridge(phi_sa, s_tp1):
+    """BUG: ridge-regularized (X^T X + I)^-1 X^T Y, not least squares."""
+    X, Y = np.asarray(phi_sa, dtype=float), np.asarray(s_tp1, dtype=float)
+    return np.linalg.solve(X.T @ X + np.eye(X.shape[1]), X.T @ Y)
+
+
+def sample_model_sigma_as_factor(A, B, Sigma, s, a, k, rng):
+    """BUG: eps = Sigma z, Sigma used as its own square root (covariance Sigma^2)."""
+    s, a = np.asarray(s, dtype=float), np.asarray(a, dtype=float)
+    a = a[:, None] if a.ndim == 1 else a
+    z = rng.normal(size=(s.shape[0], int(k), np.shape(A)[0]))
+    return (s @ np.asarray(A).T + a @ np.asarray(B).T)[:, None, :] + z @ np.asarray(Sigma).T
+
+
+def sample_model_without_actions(A, B, Sigma, s, a, k, rng):
+    """BUG: the mean A s, the action's term B a dropped."""
+    return ref.sample_linear_model(A, np.zeros_like(np.asarray(B, dtype=float)), Sigma, s, a, k, rng)
+
+
+def rbf_inverted_exponent(s, centers, width):
+    """BUG: np.exp(-0.5 / (z**2).sum(...)), the squared distance inverted."""
+    x, C = np.asarray(s, dtype=float), np.asarray(centers, dtype=float)
+    z = (x[:, None, :] - C[None]) / np.broadcast_to(np.asarray(width, dtype=float), (x.shape[1],))
+    with np.errstate(divide="ignore"):
+        return np.exp(-0.5 / (z**2).sum(axis=2))
+
+
+def rbf_width_not_squared(s, centers, width):
+    """BUG: exp(-||s - c||^2 / (2 sigma)), the width not squared."""
+    return ref.rbf_features(s, centers, np.sqrt(np.asarray(width, dtype=float)))
+
+
+def gmc_divides_by_features(phi, returns, alpha, theta0=None):
+    """BUG: ... / F[t] for * F[t] in the update."""
+    F, G = np.asarray(phi, dtype=float), np.asarray(returns, dtype=float)
+    a = np.broadcast_to(np.asarray(alpha, dtype=float), G.shape)
+    th = np.zeros(F.shape[1]) if theta0 is None else np.array(theta0, dtype=float)
+    out = [th]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for t in range(G.size):
+            th = th + a[t] * (G[t] - th @ F[t]) / F[t]
+            out.append(th)
+    return np.array(out)
+
+
+def gmc_loop_never_runs(phi, returns, alpha, theta0=None):
+    """BUG: the loop over range(G.size - G.size): only theta_0 is returned."""
+    th = np.zeros(np.shape(phi)[1]) if theta0 is None else np.array(theta0, dtype=float)
+    return np.array([th])
+
+
+def gmc_step_from_theta0(phi, returns, alpha, theta0=None):
+    """BUG: every step's error measured with the initial weights (theta_0^T phi), not the current ones."""
+    F, G = np.asarray(phi, dtype=float), np.asarray(returns, dtype=float)
+    a = np.broadcast_to(np.asarray(alpha, dtype=float), G.shape)
+    th0 = np.zeros(F.shape[1]) if theta0 is None else np.array(theta0, dtype=float)
+    th, out = th0.copy(), [th0]
+    for t in range(G.size):
+        th = th + a[t] * (G[t] - th0 @ F[t]) * F[t]
+        out.append(th)
+    return np.array(out)
+
+
+MUTANTS += [
+    (
+        "discretize-by-sampling-frequencies",
+        "probabilities 1 + m",
+        {"discretize_by_sampling": sampling_probabilities_one_plus_m},
+    ),
+    (
+        "discretize-by-sampling-frequencies",
+        "floor vertex",
+        {"discretize_by_sampling": sampling_floor_vertex},
+    ),
+    (
+        "discretize-by-sampling-frequencies",
+        "terminal keeps reward",
+        {"discretize_by_sampling": sampling_terminal_keeps_reward},
+    ),
+    ("discretization-cost", "S // A", {"discretization_cost": cost_states_over_actions}),
+    ("discretization-cost", "int64 indices", {"discretization_cost": cost_int64_indices}),
+    (
+        "discretization-cost",
+        "interpolation to the nearest vertex",
+        {"discretize_by_interpolation": interpolation_to_nearest_vertex},
+    ),
+    (
+        "feature-model-least-squares",
+        "actions shifted",
+        {"transitions_from_trajectories": transitions_actions_shifted},
+    ),
+    (
+        "feature-model-least-squares",
+        "pairs across trajectories",
+        {"transitions_from_trajectories": transitions_across_trajectories},
+    ),
+    ("feature-model-least-squares", "ridge", {"fit_feature_model": feature_model_ridge}),
+    (
+        "sample-linear-model-moments",
+        "Sigma as its square root",
+        {"sample_linear_model": sample_model_sigma_as_factor},
+    ),
+    (
+        "sample-linear-model-moments",
+        "actions dropped",
+        {"sample_linear_model": sample_model_without_actions},
+    ),
+    ("rbf-features", "inverted exponent", {"rbf_features": rbf_inverted_exponent}),
+    ("rbf-features", "width not squared", {"rbf_features": rbf_width_not_squared}),
+    (
+        "gradient-monte-carlo-sgd",
+        "divides by phi",
+        {"gradient_monte_carlo": gmc_divides_by_features},
+    ),
+    (
+        "gradient-monte-carlo-sgd",
+        "loop never runs",
+        {"gradient_monte_carlo": gmc_loop_never_runs},
+    ),
+    (
+        "gradient-monte-carlo-sgd",
+        "error from theta_0",
+        {"gradient_monte_carlo": gmc_step_from_theta0},
+    ),
+]
+
+
 @pytest.mark.parametrize(
     ("theorem_id", "bug", "overrides"), MUTANTS, ids=[f"{t}:{b}" for t, b, _ in MUTANTS]
 )

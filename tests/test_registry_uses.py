@@ -372,6 +372,11 @@ WRONG: dict[str, Callable[..., Any]] = {
     "grundy": mcts_mutants.grundy_max_plus_one,
     "Nim": mcts_mutants.NimTakesOneLess,
     "ConnectFour": mcts_mutants.ConnectFourNoAntiDiagonal,
+    # the nonzeros of an (S, A) model counted per state instead of per (state, action)
+    "discretization_cost": lambda resolution, dim, n_actions, successors=None: {
+        **ref.discretization_cost(resolution, dim, n_actions, successors),
+        "nonzeros": int(resolution) ** int(dim) * (2 ** int(dim) if successors is None else successors),
+    },
     "dqn_targets": dqn_targets_bootstrap_terminal,
     "double_dqn_targets": double_dqn_target_selects,
     "huber_loss": huber_loss_squared,

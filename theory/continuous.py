@@ -21,6 +21,7 @@ example, so a counterexample is still plain arrays that paste back into Python.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -28,8 +29,9 @@ import numpy as np
 import scipy.linalg
 from hypothesis import strategies as st
 from scipy import stats
+from scipy.spatial import distance
 
-from ._judging import call, fmt, matrix, vector
+from ._judging import array, call, fmt, matrix, vector
 from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 
@@ -1496,4 +1498,607 @@ def check_linear_td(ex: dict[str, Any], impl: Any) -> None:
                 f"semi_gradient_td0's theta after {t} steps is {fmt(thetas[t])}, but one TD(0) update of "
                 f"the previous {fmt(prev)} gives {fmt(th)} (states {fmt(traj[: t + 1])}, discounts "
                 f"{fmt(discount[:t])}, alpha {fmt(steps[:t])})"
+            )
+
+
+# ---------------------------------------------------------------------------- discretization by sampling
+def _grid(low: np.ndarray, high: np.ndarray, res: np.ndarray) -> np.ndarray:
+    """The grid's vertices in C order (the last dimension fastest), written out in the check."""
+    axes = [np.linspace(low[i], high[i], int(res[i])) for i in range(low.size)]
+    return np.array(list(itertools.product(*axes)), dtype=float).reshape(-1, low.size)
+
+
+@st.composite
+def _sampling_problem(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    d = draw(st.integers(1, 2))
+    A = draw(st.integers(1, 3))
+    m = draw(st.integers(1, 5))
+    low = rng.uniform(-2, 1, size=d)
+    high = low + rng.uniform(0.5, 3, size=d)
+    res = rng.integers(2, 5, size=d)
+    # Sample j of action a moves x to c[a, j] x + b[a, j]; the pairs are drawn from a few
+    # candidates, so that several samples land on the same state (multiplicities k / m).
+    pick = rng.integers(0, draw(st.integers(1, 3)), size=(A, m))
+    c, b = rng.uniform(-1.2, 1.2, size=(A, 3)), rng.uniform(-1, 1, size=(A, 3, d))
+    return {
+        "low": low,
+        "high": high,
+        "resolution": int(res[0]) if draw(st.booleans()) else res,
+        "n_actions": A,
+        "n_samples": m,
+        "gamma": draw(st.floats(0.0, 0.95)),
+        "c": np.take_along_axis(c, pick, axis=1),
+        "b": np.take_along_axis(b, pick[:, :, None], axis=1),
+        "noise": draw(st.sampled_from([0.0, 0.0, 0.3])),
+        "w": rng.normal(size=(A, d)),
+        "r0": rng.normal(size=A),
+        # terminal(s) = s_0 > threshold; None: no terminal state
+        "threshold": draw(st.sampled_from([None, 0.0, 0.5])),
+        "seed": int(rng.integers(2**31)),
+    }
+
+
+@theorem(
+    id="discretize-by-sampling-frequencies",
+    title="Discretization by sampling estimates P_sa by the frequencies of the nearest vertices",
+    statement=r"""
+Let a simulator draw $m$ next states $s'_1, \dots, s'_m$ from each vertex $x$ of a grid and
+action $a$. The discretized MDP has $P_{xa}(x_j) = \frac1m \#\{i : \mathrm{nv}(s'_i) = x_j\}$,
+with $\mathrm{nv}(s)$ the vertex nearest to $s$ clipped onto the box, and $R(x, a)$ the reward
+of the vertex: each row is a probability vector whose entries are multiples of $1/m$, and a
+state that $k$ of the $m$ samples reach has mass $k/m$ (mass 1 for a deterministic
+simulator). With a terminal set, samples in it (and all samples from a terminal vertex) go
+to one extra absorbing state of reward 0, which is also the reward of a terminal vertex. The
+oracle finds the nearest vertex by brute force over all vertices and counts the samples the
+simulator returned.
+""",
+    source=f"{NOTES}, sections 4.1 (discretization) and 4.2 (a simulator, P_sa estimated by "
+    "frequencies); Kushner and Dupuis (2001) (Markov chain approximation)",
+    uses=("discretize_by_sampling",),
+    strategy=_sampling_problem(),
+    chapter="continuous-state",
+)
+def check_discretize_by_sampling(ex: dict[str, Any], impl: Any) -> None:
+    low, high, A, m = ex["low"], ex["high"], ex["n_actions"], ex["n_samples"]
+    d = low.size
+    res = np.broadcast_to(np.asarray(ex["resolution"]), (d,))
+    X = _grid(low, high, res)
+    N = X.shape[0]
+    thr, noise = ex["threshold"], ex["noise"]
+    has_end = thr is not None
+    seen: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def sample_next(Xs: np.ndarray, a: int, k: int, rng: np.random.Generator) -> np.ndarray:
+        Xs = np.asarray(Xs, dtype=float)
+        Y = ex["c"][a][None, :k, None] * Xs[:, None, :] + ex["b"][a][None, :k]
+        if noise:
+            Y = Y + noise * rng.normal(size=Y.shape)
+        seen[int(a)] = (Xs.copy(), Y.copy())  # the samples the oracle counts
+        return Y
+
+    def reward(Xs: np.ndarray, a: int) -> np.ndarray:
+        return np.asarray(Xs, dtype=float) @ ex["w"][a] + ex["r0"][a]
+
+    def terminal(Xs: np.ndarray) -> np.ndarray:
+        return np.asarray(Xs, dtype=float)[:, 0] > thr
+
+    mdp = call(
+        impl,
+        "discretize_by_sampling",
+        sample_next,
+        reward,
+        low.copy(),
+        high.copy(),
+        ex["resolution"],
+        A,
+        ex["gamma"],
+        m,
+        np.random.default_rng(ex["seed"]),
+        terminal if has_end else None,
+    )
+    S = N + has_end
+    if mdp.n_states != S or mdp.n_actions != A:
+        raise TheoremViolation(
+            f"the discretized MDP has {mdp.n_states} states and {mdp.n_actions} actions, expected "
+            f"{S} ({N} vertices{' and the terminal' if has_end else ''}) and {A}"
+        )
+    P = np.asarray(mdp.dense_P(), dtype=float)
+    R = np.asarray(mdp.R, dtype=float)
+    end = terminal(X) if has_end else np.zeros(N, dtype=bool)
+    for a in range(A):
+        if a not in seen:
+            raise TheoremViolation(f"the simulator was never called for action {a}")
+        Xs, Y = seen[a]
+        # the vertex each call row stands for, and each sample's nearest vertex, by brute force
+        row = np.argmin(((Xs[:, None, :] - X[None]) ** 2).sum(axis=2), axis=1)
+        clipped = np.clip(Y.reshape(-1, d), low, high)
+        near = np.argmin(((clipped[:, None, :] - X[None]) ** 2).sum(axis=2), axis=1)
+        near = near.reshape(Y.shape[:2])
+        if has_end:
+            near = np.where(terminal(Y.reshape(-1, d)).reshape(Y.shape[:2]) | end[row, None], N, near)
+        if Xs.shape[0] != N or sorted(row.tolist()) != list(range(N)):
+            raise TheoremViolation(
+                f"the simulator was called for action {a} at {Xs.shape[0]} states, not at the {N} vertices"
+            )
+        expected = np.zeros((N, S))
+        for q in range(N):
+            np.add.at(expected[row[q]], near[q], 1.0 / m)
+        # Rounding: a sum of at most m <= 5 terms 1/m errs by at most 5 u.
+        got = P[:N, a]
+        if _sup(got - expected) > 1e-12:
+            x = int(np.argmax(np.abs(got - expected).max(axis=1)))
+            raise TheoremViolation(
+                f"P(x, {a}, .) at the vertex x = {fmt(X[x])} is {fmt(got[x])}, but its {m} samples "
+                f"{fmt(Y[np.flatnonzero(row == x)[0]])} have nearest vertices giving {fmt(expected[x])} "
+                f"(grid {fmt(low)}..{fmt(high)}, resolution {fmt(res)})"
+            )
+        r_star = np.where(end, 0.0, reward(X, a))
+        if _sup(R[:N, a] - r_star) > 1e-12 * (1.0 + _sup(r_star)):
+            raise TheoremViolation(
+                f"R(., {a}) = {fmt(R[:N, a])}, but reward(X, {a}) (0 at terminal vertices) is {fmt(r_star)}"
+            )
+    if has_end:
+        sink = np.zeros(S)
+        sink[N] = 1.0
+        if _sup(P[N] - sink[None]) > 1e-12 or _sup(R[N]) > 0:
+            raise TheoremViolation(
+                f"the terminal state must absorb with reward 0, but P(end, a, .) = {fmt(P[N])}, "
+                f"R(end, .) = {fmt(R[N])}"
+            )
+    scaled = P * m
+    if _sup(scaled - np.rint(scaled)) > 1e-9 or _sup(P.sum(axis=2) - 1.0) > 1e-12:
+        raise TheoremViolation(
+            f"the rows of P are not probability vectors of multiples of 1/{m}: {fmt(P)}"
+        )
+
+
+# ---------------------------------------------------------------------------- discretization cost
+@st.composite
+def _cost_problem(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    d = draw(st.integers(1, 3))
+    return {
+        "resolution": draw(st.integers(2, 5 if d < 3 else 4)),
+        "dim": d,
+        "n_actions": draw(st.integers(1, 3)),
+        "successors": draw(st.integers(1, 9)),
+        # successors strictly inside the box: in general position, so all 2^d weights are > 0
+        "u": rng.uniform(0.02, 0.98, size=(3, d)),
+        "w": rng.normal(size=(3, d)),
+    }
+
+
+@theorem(
+    id="discretization-cost",
+    title="The discretized MDP has k^d states and S A 2^d transition entries",
+    statement=r"""
+A grid with $k$ vertices in each of $d$ dimensions has $S = k^d$ states; with $A$ actions and
+$q$ successors per $(s, a)$ ($q = 2^d$ for multilinear interpolation) the transition model has
+$\mathrm{nnz} = S A q$ nonzeros, a dense $(S, A, S)$ float64 array takes $8 S^2 A$ bytes and a
+CSR matrix with float64 data and int32 indices takes $12\,\mathrm{nnz} + 4(SA + 1)$ bytes. The
+check compares these closed forms, and the size of the sparse model that
+`discretize_by_interpolation` builds for successors in general position inside the box
+(shape $(SA, S)$, $S A 2^d$ stored entries, the bytes of its arrays), and its rewards.
+""",
+    source=f"{NOTES}, section 4.1 (the curse of dimensionality); Bellman (1957); the CSR format "
+    "(scipy.sparse.csr_array: data, indices and indptr arrays)",
+    uses=("discretization_cost", "discretize_by_interpolation"),
+    strategy=_cost_problem(),
+    chapter="continuous-state",
+)
+def check_discretization_cost(ex: dict[str, Any], impl: Any) -> None:
+    k, d, A, q = ex["resolution"], ex["dim"], ex["n_actions"], ex["successors"]
+    S = k**d
+    for succ, nnz in ((None, S * A * 2**d), (q, S * A * q)):
+        want = {
+            "states": S,
+            "nonzeros": nnz,
+            "dense_bytes": 8 * S * A * S,
+            "sparse_bytes": 12 * nnz + 4 * (S * A + 1),
+        }
+        args = (k, d, A) if succ is None else (k, d, A, succ)
+        got = call(impl, "discretization_cost", *args)
+        try:
+            bad = {key: got[key] for key in want if got[key] != want[key]}
+        except (TypeError, KeyError, IndexError) as exc:
+            raise TheoremViolation(
+                f"discretization_cost{args} returned {got!r}, not a dict with keys {sorted(want)}"
+            ) from exc
+        if bad:
+            raise TheoremViolation(
+                f"discretization_cost{args} gives {bad}, but k^d = {S} states with {A} actions and "
+                f"{2**d if succ is None else succ} successors need {want}"
+            )
+    low, high = -np.ones(d), np.ones(d)
+    u, w = ex["u"], ex["w"]
+
+    def dynamics(X: np.ndarray, a: int) -> np.ndarray:
+        # every vertex moves to one point strictly inside a cell (u avoids the grid lines for
+        # generic draws): multilinear interpolation spreads it over 2^d vertices
+        return np.broadcast_to(low + (high - low) * u[a], np.shape(X)).copy()
+
+    def reward(X: np.ndarray, a: int) -> np.ndarray:
+        return np.asarray(X, dtype=float) @ w[a]
+
+    mdp = call(impl, "discretize_by_interpolation", dynamics, reward, low, high, k, A, 0.9)
+    P = mdp.P_matrix
+    stored = int(P.nnz) if hasattr(P, "nnz") else int(np.count_nonzero(P))
+    nonzero = int(np.count_nonzero(np.asarray(mdp.dense_P())))
+    cost = call(impl, "discretization_cost", k, d, A)
+    if tuple(P.shape) != (cost["states"] * A, cost["states"]) or nonzero != cost["nonzeros"]:
+        raise TheoremViolation(
+            f"discretize_by_interpolation on {k}^{d} vertices with {A} actions built a model of shape "
+            f"{tuple(P.shape)} with {nonzero} nonzero probabilities, but discretization_cost says "
+            f"{cost['states']} states and {cost['nonzeros']} nonzeros"
+        )
+    if hasattr(P, "indices") and P.indices.dtype == np.int32:
+        nbytes = P.data.nbytes + P.indices.nbytes + P.indptr.nbytes
+        if stored != nonzero or nbytes != cost["sparse_bytes"]:
+            raise TheoremViolation(
+                f"the CSR model stores {stored} entries in {nbytes} bytes, but discretization_cost "
+                f"says {cost['nonzeros']} nonzeros in {cost['sparse_bytes']} bytes"
+            )
+    X = _grid(low, high, np.full(d, k))
+    R = np.asarray(mdp.R, dtype=float)
+    r_star = np.stack([reward(X, a) for a in range(A)], axis=1)
+    if R.shape != r_star.shape or _sup(R - r_star) > 1e-12 * (1.0 + _sup(r_star)):
+        raise TheoremViolation(
+            f"discretize_by_interpolation's rewards are {fmt(R)}, but reward(X, a) = {fmt(r_star)}"
+        )
+
+
+# ---------------------------------------------------------------------------- feature model
+def _model_features(s: np.ndarray, a: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """phi(s, a) = tanh(M [s; a; 1]): bounded features, nonlinear in (s, a)."""
+    return np.asarray(np.tanh(np.hstack([s, a, np.ones((s.shape[0], 1))]) @ M))
+
+
+@st.composite
+def _feature_model_data(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    d = draw(st.integers(1, 3))
+    m = draw(st.integers(1, 2))
+    p = draw(st.integers(1, 4))
+    M = rng.normal(size=(d + m + 1, p))
+    W = rng.uniform(-1, 1, size=(p, d))
+    sigma = draw(st.sampled_from([0.0, 0.0, 0.1]))
+    lengths = draw(st.lists(st.integers(1, 8), min_size=1, max_size=3))
+    scalar = m == 1 and draw(st.booleans())  # actions given as (T,) arrays
+    states, actions = [], []
+    for T in lengths:
+        s = [rng.normal(size=d)]
+        a = rng.normal(size=(T, m))
+        for t in range(T):
+            phi = _model_features(s[-1][None], a[t][None], M)[0]
+            s.append(W.T @ phi + sigma * rng.normal(size=d))
+        states.append(np.array(s))
+        actions.append(a[:, 0] if scalar else a)
+    # stored concatenated (plain arrays paste back into Python); the check splits them
+    return {
+        "M": M,
+        "W": W,
+        "sigma": sigma,
+        "lengths": lengths,
+        "states": np.concatenate(states),
+        "actions": np.concatenate(actions),
+    }
+
+
+@theorem(
+    id="feature-model-least-squares",
+    title="Model learning with features: the transitions of the trajectories, and least squares on them",
+    statement=r"""
+Trajectories $s^{(i)}_0, a^{(i)}_0, s^{(i)}_1, \dots, s^{(i)}_{T_i}$ stack into the $n = \sum_i T_i$
+transitions $(s^{(i)}_t, a^{(i)}_t, s^{(i)}_{t+1})$, $t = 0..T_i - 1$, in order (no pair crosses
+from one trajectory into the next; scalar actions become one column). For features
+$\phi(s, a) \in \mathbb R^p$ with design matrix $X$ (row $t$ is $\phi(s_t, a_t)^\top$) and targets
+$Y$ (row $t$ is $s_{t+1}^\top$), $\hat W = \arg\min_W \sum_t \|s_{t+1} - W^\top\phi(s_t, a_t)\|^2$
+satisfies the normal equations $X^\top (Y - X\hat W) = 0$; when $X$ has full column rank it is
+unique, $\hat W = (X^\top X)^{-1} X^\top Y$ (the oracle is `scipy.linalg.lstsq`), and on
+noise-free data $s_{t+1} = W^\top \phi(s_t, a_t)$ it is $W$ itself.
+""",
+    source=f"{NOTES}, section 4.2.1 (model learning from m trials; other features of the state "
+    "and action); Seber and Lee (2003), Linear Regression Analysis, section 3.1",
+    uses=("transitions_from_trajectories", "fit_feature_model"),
+    strategy=_feature_model_data(),
+    chapter="continuous-state",
+)
+def check_feature_model(ex: dict[str, Any], impl: Any) -> None:
+    M, W, lengths = ex["M"], ex["W"], ex["lengths"]
+    ends = np.cumsum(lengths)
+    states = np.split(ex["states"], (ends + np.arange(1, len(lengths) + 1))[:-1])
+    actions = np.split(ex["actions"], ends[:-1])
+    d, p = W.shape[1], W.shape[0]
+    acts = [a[:, None] if a.ndim == 1 else a for a in actions]
+    s_t = np.concatenate([s[:-1] for s in states])
+    a_t = np.concatenate(acts)
+    s_tp1 = np.concatenate([s[1:] for s in states])
+    n, m = a_t.shape
+    out = call(
+        impl,
+        "transitions_from_trajectories",
+        [s.copy() for s in states],
+        [a.copy() for a in actions],
+    )
+    try:
+        got = tuple(out)
+        if len(got) != 3:
+            raise ValueError
+    except (TypeError, ValueError) as exc:
+        raise TheoremViolation(
+            f"transitions_from_trajectories returned {out!r}, not (s_t, a_t, s_tp1)"
+        ) from exc
+    for what, arr, want in (("s_t", got[0], s_t), ("a_t", got[1], a_t), ("s_tp1", got[2], s_tp1)):
+        arr = matrix(arr, want.shape, what)
+        if not np.array_equal(arr, want):
+            t = int(np.flatnonzero(np.any(arr != want, axis=1))[0])
+            raise TheoremViolation(
+                f"transitions_from_trajectories' {what} has row {t} = {fmt(arr[t])}, but the "
+                f"consecutive pairs of the trajectories (lengths {[len(a) for a in actions]}) give "
+                f"{fmt(want[t])}"
+            )
+    X = _model_features(s_t, a_t, M)
+    W_hat = matrix(call(impl, "fit_feature_model", X.copy(), s_tp1.copy()), (p, d), "W_hat")
+    # Rounding: a backward-stable least-squares solve is exact for X + E, ||E|| <= c n p u ||X||
+    # (Higham 2002, chapter 20), so X^T (Y - X W_hat) is at most about 2 c n p u ||X||
+    # (||X|| ||W_hat|| + ||Y||); with c = 10, n <= 24, p <= 4 that is below 5e-13 of the
+    # scale, and the tolerance 1e-10 of it leaves room for a normal-equations solver.
+    nx, ny = _norm(X), _norm(s_tp1)
+    scale = nx * (nx * _norm(W_hat) + ny) + 1e-300
+    normal = X.T @ (s_tp1 - X @ W_hat)
+    if _norm(normal) > 1e-10 * scale:
+        raise TheoremViolation(
+            f"W_hat = {fmt(W_hat)} violates the normal equations: X^T (Y - X W_hat) = {fmt(normal)} "
+            f"(X = {fmt(X)})"
+        )
+    sv = np.linalg.svd(X, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if n >= p and sv[-1] > 0 else math.inf
+    if cond < 1e6:
+        # unique least-squares solution: perturbation theory gives a relative error at most
+        # cond(X)^2 (times u and the residual), so 1e-9 cond^2 is generous and still tight
+        W_star = scipy.linalg.lstsq(X, s_tp1)[0]
+        tol = 1e-12 * cond**2 * (1.0 + _sup(W_star))
+        if _sup(W_hat - W_star) > tol:
+            raise TheoremViolation(
+                f"X has full column rank (cond {cond:.3g}), so the least-squares W is unique: "
+                f"{fmt(W_star)}, but fit_feature_model gives {fmt(W_hat)}"
+            )
+        if ex["sigma"] == 0 and _sup(W_hat - W) > tol + 1e-12 * cond * (1.0 + _sup(W)):
+            raise TheoremViolation(
+                f"on noise-free data s' = W^T phi(s, a) with W = {fmt(W)}, fit_feature_model gives "
+                f"{fmt(W_hat)}"
+            )
+
+
+# ---------------------------------------------------------------------------- sampling the model
+@st.composite
+def _sampling_model(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    d = draw(st.integers(1, 3))
+    m = draw(st.integers(1, 2))
+    n = draw(st.integers(1, 4))
+    L = rng.normal(size=(d, d)) * draw(st.sampled_from([0.3, 1.0, 2.0]))
+    return {
+        "A": rng.uniform(-1, 1, size=(d, d)),
+        "B": rng.uniform(-1, 1, size=(d, m)),
+        "Sigma": L @ L.T + draw(st.sampled_from([0.05, 1.0])) * np.eye(d),
+        "s": rng.normal(size=(n, d)) * 2,
+        "a": rng.normal(size=(n, m)) * 2,
+        "k": draw(st.integers(200, 800)),
+        "seed": int(rng.integers(2**31)),
+    }
+
+
+#: Per-tail significance of the moment tests of ``sample-linear-model-moments``.
+MOMENT_SIGNIFICANCE = 1e-8
+
+
+@theorem(
+    id="sample-linear-model-moments",
+    title="Sampling the learned model: s' ~ N(A s + B a, Sigma)",
+    statement=r"""
+The stochastic model $s' = A s + B a + \varepsilon$, $\varepsilon \sim \mathcal N(0, \Sigma)$,
+sampled $k$ times at each of $n$ pairs $(s_i, a_i)$: with $\Sigma = LL^\top$ and the whitened
+deviations $z = L^{-1}(s' - A s_i - B a_i) \sim \mathcal N(0, I_d)$, independent over draws,
+the means satisfy $k \sum_i \|\bar z_i\|^2 \sim \chi^2_{nd}$ and, for every unit vector $u$,
+$\sum (u^\top z)^2 \sim \chi^2_{nk}$. The check tests the mean and the directions $e_j$ and
+$(e_i \pm e_j)/\sqrt 2$ (the variances and correlations of $\Sigma$), each tail at
+significance $10^{-8}$, with a fixed seed: a correct sampler fails with probability below
+$2 \cdot 10^{-7}$.
+""",
+    source=f"{NOTES}, section 4.2.1 (the stochastic model s_(t+1) = A s_t + B a_t + eps_t); "
+    "Anderson (2003), An Introduction to Multivariate Statistical Analysis, section 3.3",
+    uses=("sample_linear_model",),
+    strategy=_sampling_model(),
+    chapter="continuous-state",
+)
+def check_sample_linear_model(ex: dict[str, Any], impl: Any) -> None:
+    A, B, Sigma, s, a, k = ex["A"], ex["B"], ex["Sigma"], ex["s"], ex["a"], ex["k"]
+    n, d = s.shape
+    out = call(
+        impl,
+        "sample_linear_model",
+        A.copy(),
+        B.copy(),
+        Sigma.copy(),
+        s.copy(),
+        a.copy(),
+        k,
+        np.random.default_rng(ex["seed"]),
+    )
+    Y = array(out, (n, k, d), "sample_linear_model(...)")
+    mean = s @ A.T + a @ B.T
+    L = np.linalg.cholesky(Sigma)
+    Z = scipy.linalg.solve_triangular(L, (Y - mean[:, None, :]).reshape(-1, d).T, lower=True).T
+    # Error budget: at most 1 + 9 statistics (d <= 3), each rejected at 1e-8 per tail, so a
+    # correct sampler fails an example with probability at most 2e-7 (union bound) <= 1e-6.
+    zbar = Z.reshape(n, k, d).mean(axis=1)
+    t_mean = k * float(np.sum(zbar**2))
+    p_mean = float(stats.chi2.sf(t_mean, n * d))
+    if p_mean < MOMENT_SIGNIFICANCE:
+        raise TheoremViolation(
+            f"the sample means {fmt(Y.mean(axis=1))} are too far from A s + B a = {fmt(mean)}: "
+            f"k sum ||L^-1 (mean - A s - B a)||^2 = {t_mean:.4g} (p = {p_mean:.2g} for chi^2({n * d}))"
+        )
+    eye = np.eye(d)
+    dirs = [eye[j] for j in range(d)]
+    for i, j in itertools.combinations(range(d), 2):
+        dirs += [(eye[i] + eye[j]) / math.sqrt(2), (eye[i] - eye[j]) / math.sqrt(2)]
+    dof = n * k
+    for u in dirs:
+        t = float(np.sum((Z @ u) ** 2))
+        lo, hi = float(stats.chi2.cdf(t, dof)), float(stats.chi2.sf(t, dof))
+        if min(lo, hi) < MOMENT_SIGNIFICANCE:
+            emp = np.cov((Y - mean[:, None, :]).reshape(-1, d).T, bias=True).reshape(d, d)
+            raise TheoremViolation(
+                f"the noise of the samples has the wrong covariance: along the whitened direction "
+                f"{fmt(u)} the sum of squares is {t:.5g}, implausible for chi^2({dof}) (tails {lo:.2g}, "
+                f"{hi:.2g}); empirical covariance {fmt(emp)}, Sigma = {fmt(Sigma)}"
+            )
+
+
+# ---------------------------------------------------------------------------- RBF features
+@st.composite
+def _rbf_problem(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    d = draw(st.integers(1, 3))
+    n_c = draw(st.integers(1, 6))
+    centers = rng.uniform(-2, 2, size=(n_c, d))
+    n = draw(st.integers(1, 8))
+    states = np.vstack([rng.uniform(-2, 2, size=(n, d)), centers[: draw(st.integers(0, n_c))]])
+    width = rng.uniform(0.3, 3, size=d)
+    return {
+        "states": states,
+        "centers": centers,
+        "width": float(width[0]) if draw(st.booleans()) else width,
+    }
+
+
+@theorem(
+    id="rbf-features",
+    title="Radial basis features are Gaussians of the scaled distance to the centers",
+    statement=r"""
+The radial basis feature of center $c_j$ and widths $\sigma \in \mathbb R^d_{>0}$ (one per
+dimension, or one for all) is
+$\phi_j(s) = \exp\big(-\tfrac12 \sum_l (s_l - c_{jl})^2 / \sigma_l^2\big)$: it lies in $(0, 1]$,
+is 1 exactly at $s = c_j$, decreases with the scaled distance, and is symmetric,
+$\phi_{c}(s) = \phi_{s}(c)$. The oracle is `scipy.spatial.distance.cdist` (squared Euclidean)
+on the coordinates divided by $\sigma$.
+""",
+    source="Sutton & Barto (2018), section 9.5.5, equation (9.18) (radial basis functions)",
+    uses=("rbf_features",),
+    strategy=_rbf_problem(),
+    chapter="linear-fa",
+)
+def check_rbf_features(ex: dict[str, Any], impl: Any) -> None:
+    S, C, width = ex["states"], ex["centers"], ex["width"]
+    n, m = S.shape[0], C.shape[0]
+    sig = np.broadcast_to(np.asarray(width, dtype=float), (S.shape[1],))
+    D = distance.cdist(S / sig, C / sig, "sqeuclidean")
+    want = np.exp(-0.5 * D)
+    phi = matrix(call(impl, "rbf_features", S.copy(), C.copy(), width), (n, m), "rbf_features")
+    # Rounding: D errs by a few u (1 + D) (the scaled coordinates), so exp(-D/2) by a
+    # relative (1 + D) few u; 1e-12 (1 + D) is some 50 times that.
+    err = np.abs(phi - want) / np.maximum(want, 1e-300)
+    if np.any(err > 1e-12 * (1.0 + D)) or np.any(phi <= 0) or np.any(phi > 1):
+        i, j = np.unravel_index(int(np.argmax(err)), err.shape)
+        raise TheoremViolation(
+            f"rbf_features(s = {fmt(S[i])}, c = {fmt(C[j])}, sigma = {fmt(sig)}) = {phi[i, j]!r}, but "
+            f"exp(-||(s - c)/sigma||^2 / 2) = {want[i, j]!r} (all values must lie in (0, 1])"
+        )
+    at_center = np.isclose(D, 0.0, atol=0.0)
+    if np.any(phi[at_center] != 1.0) and _sup(phi[at_center] - 1.0) > 1e-15:
+        raise TheoremViolation(f"rbf_features is not 1 at its centers: {fmt(phi[at_center])}")
+    back = matrix(call(impl, "rbf_features", C.copy(), S.copy(), width), (m, n), "rbf_features")
+    if _sup(back.T - phi) > 1e-12:
+        raise TheoremViolation(
+            f"rbf_features is not symmetric: phi_c(s) = {fmt(phi)}, but phi_s(c) = {fmt(back.T)}"
+        )
+
+
+# ---------------------------------------------------------------------------- gradient Monte Carlo
+@st.composite
+def _gmc_problem(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    T = draw(st.integers(1, 20))
+    p = draw(st.integers(1, 4))
+    phi = rng.normal(size=(T, p))
+    # alpha ||phi||^2 < 2 keeps the steps stable (not needed for the identities)
+    alpha = rng.uniform(0.01, 1.0, size=T) / (1.0 + np.sum(phi**2, axis=1))
+    n_states = draw(st.integers(1, 5))
+    return {
+        "phi": phi,
+        "returns": rng.normal(size=T) * 3,
+        "alpha": alpha if draw(st.booleans()) else float(alpha.min()),
+        "theta0": rng.normal(size=p) if draw(st.booleans()) else None,
+        "visits": rng.integers(0, n_states, size=draw(st.integers(1, 20))),
+        "n_states": n_states,
+    }
+
+
+@theorem(
+    id="gradient-monte-carlo-sgd",
+    title="Gradient Monte Carlo is SGD on the squared error of the return; one-hot, it averages returns",
+    statement=r"""
+Gradient Monte Carlo updates
+$\theta_{t+1} = \theta_t + \alpha_t \big(G_t - \theta_t^\top\phi(s_t)\big)\phi(s_t)$, $t = 0..T-1$,
+a stochastic-gradient step on $\tfrac12 (G_t - \theta^\top\phi(s_t))^2$, and returns
+$\theta_0, \dots, \theta_T$ ($\theta_0 = 0$ unless given). With one-hot features of $N$ states and
+the step $\alpha_t = 1/n_t(s_t)$, $n_t(s)$ the number of visits to $s$ up to and including
+step $t$, each weight $\theta_t(s)$ of a visited state is the sample average of the returns
+observed at $s$ so far (and an unvisited state keeps $\theta_0(s)$). The oracle replays each
+step from the implementation's previous weights.
+""",
+    source="Sutton & Barto (2018), section 9.3, equation (9.7) and the box \"Gradient Monte Carlo "
+    "Algorithm for Estimating v_pi\"; section 2.4 (incremental sample averages)",
+    uses=("gradient_monte_carlo",),
+    strategy=_gmc_problem(),
+    chapter="linear-fa",
+)
+def check_gradient_monte_carlo(ex: dict[str, Any], impl: Any) -> None:
+    F, G, alpha, theta0 = ex["phi"], ex["returns"], ex["alpha"], ex["theta0"]
+    T, p = F.shape
+    steps = np.broadcast_to(np.asarray(alpha, dtype=float), (T,))
+    args = () if theta0 is None else (theta0.copy(),)
+    out = call(impl, "gradient_monte_carlo", F.copy(), G.copy(), alpha, *args)
+    thetas = matrix(out, (T + 1, p), "gradient_monte_carlo(...)")
+    start = np.zeros(p) if theta0 is None else theta0
+    for t in range(T + 1):
+        prev = start if t == 0 else thetas[t - 1]
+        th = prev if t == 0 else prev + steps[t - 1] * (G[t - 1] - prev @ F[t - 1]) * F[t - 1]
+        # one update's rounding: p-term dot product and an axpy, below 10 p u of this scale
+        tol = 1e-12 * (1.0 + _sup(G) + _sup(F) * float(np.abs(prev).sum())) * (1.0 + _sup(F))
+        if _sup(thetas[t] - th) > tol:
+            raise TheoremViolation(
+                f"gradient Monte Carlo's theta after {t} steps is {fmt(thetas[t])}, but the SGD step "
+                f"on (G - theta^T phi)^2 / 2 from the previous {fmt(prev)} gives {fmt(th)} "
+                f"(phi = {fmt(F[max(t - 1, 0)])}, G = {G[max(t - 1, 0)]!r}, alpha = {steps[max(t - 1, 0)]!r})"
+            )
+    visits, N = ex["visits"], ex["n_states"]
+    one_hot = np.eye(N)[visits]
+    counts = np.zeros(N)
+    schedule = np.empty(visits.size)
+    for t, s in enumerate(visits):
+        counts[s] += 1
+        schedule[t] = 1.0 / counts[s]
+    G2 = G[np.arange(visits.size) % T] + np.arange(visits.size)  # returns, distinct
+    init = np.arange(N, dtype=float) - 7.0
+    avg = matrix(
+        call(impl, "gradient_monte_carlo", one_hot, G2, schedule, init.copy()),
+        (visits.size + 1, N),
+        "gradient_monte_carlo(...)",
+    )
+    for t in range(visits.size + 1):
+        want = init.copy()
+        for s in range(N):
+            seen = G2[:t][visits[:t] == s]
+            if seen.size:
+                want[s] = seen.mean()
+        # the incremental mean of up to 20 returns errs by a few u per step
+        if _sup(avg[t] - want) > 1e-12 * (1.0 + _sup(G2) + _sup(init)):
+            raise TheoremViolation(
+                f"with one-hot features and alpha = 1/n(s), theta after {t} steps is {fmt(avg[t])}, but "
+                f"the sample averages of the returns per state are {fmt(want)} (visits "
+                f"{fmt(visits[:t])}, returns {fmt(G2[:t])})"
             )
