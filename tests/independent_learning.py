@@ -352,6 +352,46 @@ def _control(env, n_episodes, rng, alpha, epsilon, gamma, Q0, kind):
     return Control(Q, np.array(returns), np.array(lengths), np.array(firsts))
 
 
+def expected_sarsa(
+    env,
+    n_episodes,
+    rng,
+    *,
+    alpha=0.5,
+    epsilon=0.1,
+    gamma=None,
+    Q0=None,
+    max_steps=10_000,
+):
+    """Sutton & Barto's equation (6.9), the mean over the epsilon-greedy policy written out."""
+    gamma = env.gamma if gamma is None else gamma
+    step, eps = _step_size(alpha), _step_size(epsilon)
+    S, A = env.observation_space.n, env.action_space.n
+    Q = np.array(Q0, dtype=float) if Q0 is not None else np.zeros((S, A))
+    N = np.zeros((S, A), dtype=int)
+    returns, lengths, firsts = [], [], []
+    for k in range(n_episodes):
+        s, _ = env.reset(seed=int(rng.integers(2**31)))
+        e = eps(k)
+        total, t, done = 0.0, 0, False
+        while not done:
+            a = _explore(Q[s], e, rng)
+            if t == 0:
+                firsts.append(a)
+            s2, r, terminated, truncated, _ = env.step(a)
+            target = r
+            if not terminated:
+                maximizers = np.flatnonzero(Q[s2] == Q[s2].max())
+                mean = e * Q[s2].mean() + (1 - e) * Q[s2, maximizers].mean()
+                target = r + gamma * mean
+            Q[s, a] += step(N[s, a]) * (target - Q[s, a])
+            N[s, a] += 1
+            total, t, done, s = total + r, t + 1, terminated or truncated, s2
+        returns.append(total)
+        lengths.append(t)
+    return Control(Q, np.array(returns), np.array(lengths), np.array(firsts))
+
+
 def q_learning(
     env,
     n_episodes,

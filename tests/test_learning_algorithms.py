@@ -38,6 +38,7 @@ LOOP_THEOREMS = [
     "tabular-dqn-is-lagged-q-learning",
     "n-step-td-loop",
     "n-step-sarsa-loop",
+    "expected-sarsa-loop",
 ]
 
 

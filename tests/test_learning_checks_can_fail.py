@@ -301,6 +301,27 @@ def expected_sarsa_error_negated(
     return -ref.expected_sarsa_td_error(q_tm1, a_tm1, r_t, discount_t, q_t, probs_t)
 
 
+def expected_target_greedy(r_t: Any, discount_t: Any, q_t: Any, probs_t: Any) -> np.ndarray:
+    """BUG: the Expected SARSA target with the greedy policy (Q-learning's max), whatever
+    the behaviour's epsilon."""
+    return np.asarray(r_t) + np.asarray(discount_t) * np.max(np.asarray(q_t), axis=-1)
+
+
+def expected_target_uniform(r_t: Any, discount_t: Any, q_t: Any, probs_t: Any) -> np.ndarray:
+    """BUG: the plain average of Q(S', .), as if epsilon were 1."""
+    return np.asarray(r_t) + np.asarray(discount_t) * np.mean(np.asarray(q_t), axis=-1)
+
+
+#: BUG: Expected SARSA bootstraps from the greedy value (it is then Q-learning).
+expected_sarsa_greedy_target = with_patched(
+    ref.expected_sarsa, "expected_sarsa_target", expected_target_greedy
+)
+#: BUG: Expected SARSA bootstraps from the average over the actions.
+expected_sarsa_uniform_target = with_patched(
+    ref.expected_sarsa, "expected_sarsa_target", expected_target_uniform
+)
+
+
 # ---------------------------------------------------------------- n-step loops and traces
 def returns_through_the_end(r_t: Any, discount_t: Any, v_T: float = 0.0) -> np.ndarray:
     """BUG: a zero discount (the step that ends the episode) read as 1, so the return
@@ -356,6 +377,17 @@ def replacing_trace_forgets_the_others(
 
 
 MUTANTS = [
+    (
+        "expected-sarsa-loop",
+        "greedy target",
+        {"expected_sarsa": expected_sarsa_greedy_target},
+    ),
+    (
+        "expected-sarsa-loop",
+        "uniform target",
+        {"expected_sarsa": expected_sarsa_uniform_target},
+    ),
+    ("expected-sarsa-loop", "is SARSA", {"expected_sarsa": ref.sarsa}),
     (
         "td-targets-are-backups",
         "Double Q with one table",

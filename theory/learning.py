@@ -1771,6 +1771,58 @@ def check_n_step_sarsa_loop(ex: dict[str, Any], impl: Any) -> None:
         )
 
 
+@st.composite
+def _chain_constant(draw: Any) -> dict[str, Any]:
+    ex = draw(_chain())
+    ex["epsilon"] = draw(st.floats(0.0, 1.0))
+    ex["alpha"] = draw(st.floats(0.01, 1.0))
+    ex["n_episodes"] = draw(st.integers(1, 12))
+    return ex
+
+
+@theorem(
+    id="expected-sarsa-loop",
+    title="Expected SARSA bootstraps from the mean of its own epsilon-greedy policy",
+    statement=r"""
+At every step $(S, A, R, S')$, `expected_sarsa` with constant $\alpha$ and $\varepsilon$ makes
+$Q(S, A) \leftarrow Q(S, A) + \alpha\,\big(R + \gamma_t \sum_{a'} \pi(a' \mid S') Q(S', a') - Q(S, A)\big)$
+with $\pi$ the $\varepsilon$-greedy policy of the current $Q$ (each of the $m$ maximizers
+$(1 - \varepsilon)/m + \varepsilon/k$, every other action $\varepsilon/k$) and $\gamma_t = 0$ on
+the step that ends the episode. At $\varepsilon = 0$ it is Q-learning with ties split evenly,
+and at $\varepsilon = 1$ it bootstraps from the plain average of $Q(S', \cdot)$. The check
+replays, on the tagged chains of `q-learning-converges`, the transitions the run made and
+compares the final $Q$.
+""",
+    source=f"{SB}, section 6.6, equation (6.9); van Seijen, van Hasselt, Whiteson and Wiering (2009)",
+    uses=("expected_sarsa",),
+    strategy=_chain_constant(),
+    chapter="td-control",
+)
+def check_expected_sarsa_loop(ex: dict[str, Any], impl: Any) -> None:
+    env = _chain_env(ex)
+    S, A = env.P.shape[:2]
+    n_ep, g, eps, alpha = ex["n_episodes"], ex["gamma"], ex["epsilon"], ex["alpha"]
+    what = f"expected_sarsa(..., epsilon={eps!r})"
+    res = call(
+        impl, "expected_sarsa", env, n_ep, np.random.default_rng(ex["seed"]),
+        alpha=alpha, epsilon=eps, gamma=g, Q0=ex["Q0"].copy(),
+    )  # fmt: skip
+    steps = _chain_transitions(ex, env, res, n_ep, what)
+    Q = ex["Q0"].copy()
+    for s, a, r, s_next, terminated in steps:
+        q = Q[s_next]
+        best = q == q.max()
+        pi = (1.0 - eps) * best / best.sum() + eps / A
+        boot = 0.0 if terminated else g * float(pi @ q)
+        Q[s, a] += alpha * (r + boot - Q[s, a])
+    got = matrix(_field(res, "Q", what), (S, A), f"{what}.Q")
+    if not _close(got, Q, (1.0 + len(steps)) * (_sup(ex["Q0"]) + 1.0)):
+        raise TheoremViolation(
+            f"after the transitions {steps[-6:]} (the last of {len(steps)}) {what} gives "
+            f"Q = {fmt(got)}, but the Expected SARSA updates give {fmt(Q)}"
+        )
+
+
 # ---------------------------------------------------------------------------- maximization bias
 #: Samples of the sampling checks.
 MAX_SAMPLES = 100_000
