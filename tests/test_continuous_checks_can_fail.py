@@ -413,7 +413,74 @@ def semi_gradient_td0_without_gamma(phi, r, discount, alpha, theta0=None):
     )
 
 
+# ---------------------------------------------------------------- linear TD(lambda), projection, polynomials
+def td_lambda_without_lambda(phi, r, discount, alpha, lambda_, theta0=None):
+    """BUG: the trace decays by gamma alone (lambda dropped)."""
+    return ref.td_lambda(phi, r, discount, alpha, 1.0, theta0)
+
+
+def td_lambda_trace_not_cut(phi, r, discount, alpha, lambda_, theta0=None):
+    """BUG: the trace decays by lambda alone, not gamma_t lambda, so a terminal transition
+    does not cut it and gamma is missing from its decay."""
+    F = np.asarray(phi, dtype=float)
+    g = np.asarray(discount, dtype=float)
+    th = np.zeros(F.shape[1]) if theta0 is None else np.array(theta0, dtype=float)
+    a = np.broadcast_to(np.asarray(alpha, dtype=float), g.shape)
+    z, out = np.zeros(F.shape[1]), [th]
+    for t in range(g.size):
+        z = lambda_ * z + F[t]
+        th = th + a[t] * (r[t] + g[t] * (th @ F[t + 1]) - th @ F[t]) * z
+        out.append(th)
+    return np.array(out)
+
+
+def projection_unweighted(Phi, V, d):
+    """BUG: the plain least-squares fit, d ignored."""
+    F = np.asarray(Phi, dtype=float)
+    return F @ np.linalg.lstsq(F, np.asarray(V, dtype=float), rcond=None)[0]
+
+
+def projection_weights_not_rooted(Phi, V, d):
+    """BUG: the rows scaled by d instead of sqrt(d), so it minimizes the D^2-norm."""
+    F, w = np.asarray(Phi, dtype=float), np.asarray(d, dtype=float)
+    theta = np.linalg.lstsq(F * w[:, None], np.asarray(V, dtype=float) * w, rcond=None)[0]
+    return F @ theta
+
+
+def weighted_norm_squared(x, d):
+    """BUG: ||x||_D^2, the square root forgotten."""
+    return float(np.sum(np.asarray(d) * np.asarray(x) ** 2))
+
+
+def polynomial_powers_only(s, degree):
+    """BUG: the powers s_i^k of each coordinate, no cross terms (padded to the right count)."""
+    x = np.asarray(s, dtype=float)
+    cols = [np.ones(x.shape[0])]
+    cols += [x[:, i] ** k for k in range(1, degree + 1) for i in range(x.shape[1])]
+    full = ref.polynomial_features(x, degree)
+    while len(cols) < full.shape[1]:
+        cols.append(cols[-1])
+    return np.stack(cols, axis=1)
+
+
+def polynomial_constant_last(s, degree):
+    """BUG: the constant column last."""
+    full = ref.polynomial_features(s, degree)
+    return np.roll(full, -1, axis=1)
+
+
 MUTANTS = [
+    ("linear-td-lambda-loop", "lambda dropped", {"td_lambda": td_lambda_without_lambda}),
+    ("linear-td-lambda-loop", "trace not cut, gamma missing", {"td_lambda": td_lambda_trace_not_cut}),
+    ("weighted-projection", "unweighted fit", {"weighted_projection": projection_unweighted}),
+    (
+        "weighted-projection",
+        "weights d, not sqrt(d)",
+        {"weighted_projection": projection_weights_not_rooted},
+    ),
+    ("weighted-projection", "norm not rooted", {"weighted_norm": weighted_norm_squared}),
+    ("polynomial-features", "no cross terms", {"polynomial_features": polynomial_powers_only}),
+    ("polynomial-features", "constant last", {"polynomial_features": polynomial_constant_last}),
     (
         "lqr-fitted-vi-riccati",
         "sign of the maximizer",

@@ -1501,6 +1501,193 @@ def check_linear_td(ex: dict[str, Any], impl: Any) -> None:
             )
 
 
+@st.composite
+def _td_lambda_problem(draw: Any) -> dict[str, Any]:
+    ex = draw(_td_problem())
+    ex["lambda_"] = draw(st.floats(0.0, 1.0))
+    return ex
+
+
+@theorem(
+    id="linear-td-lambda-loop",
+    title="Semi-gradient TD(lambda) moves theta by alpha delta z with the accumulating trace z",
+    statement=r"""
+Along a trajectory $s_0, r_1, s_1, \dots$ with discounts $\gamma_t$ ($\gamma$, or 0 into a
+terminal state), `td_lambda` makes, at every step,
+$z_t = \gamma_{t-1}\lambda z_{t-1} + \phi(s_t)$ ($z_0 = \phi(s_0)$),
+$\delta_t = r_{t+1} + \gamma_t \theta_t^\top\phi(s_{t+1}) - \theta_t^\top\phi(s_t)$ and
+$\theta_{t+1} = \theta_t + \alpha_t \delta_t z_t$, from the given $\theta_0$: equations
+(12.5)-(12.7) of Sutton & Barto. So $\lambda = 0$ is semi-gradient TD(0), and a terminal
+transition ($\gamma_t = 0$) cuts the trace. The check computes the traces itself and tests
+each row of the result against one update of the previous row.
+""",
+    source="Sutton & Barto (2018), section 12.2, equations (12.5)-(12.7); Sutton (1988)",
+    uses=("td_lambda",),
+    strategy=_td_lambda_problem(),
+    chapter="linear-fa",
+)
+def check_linear_td_lambda_loop(ex: dict[str, Any], impl: Any) -> None:
+    Phi, r, g, theta, lam = ex["Phi"], ex["r"], ex["gamma"], ex["theta"], ex["lambda_"]
+    traj, ends = ex["trajectory"], ex["ends"]
+    T, p = traj.size - 1, Phi.shape[1]
+    discount = np.where(ends, 0.0, g)
+    steps = np.broadcast_to(np.asarray(ex["alpha"], dtype=float), (T,))
+    out = call(
+        impl, "td_lambda", Phi[traj], r[traj[:-1]], discount, ex["alpha"], lam, theta.copy()
+    )
+    thetas = matrix(out, (T + 1, p), "td_lambda(...)")
+    z = np.zeros(p)
+    for t in range(T + 1):
+        prev = theta if t == 0 else thetas[t - 1]
+        if t == 0:
+            th = theta
+        else:
+            x, x1 = Phi[traj[t - 1]], Phi[traj[t]]
+            z = (discount[t - 2] * lam * z if t > 1 else z) + x
+            delta = r[traj[t - 1]] + discount[t - 1] * (prev @ x1) - prev @ x
+            th = prev + steps[t - 1] * delta * z
+        # one update's rounding, as in linear-td-fixed-point, times the trace's size
+        tol = (
+            1e-12
+            * (1.0 + _sup(r) + 2 * _sup(Phi) * float(np.abs(prev).sum()))
+            * (1.0 + _sup(Phi))
+            * (1.0 + float(np.abs(z).sum()))
+        )
+        if _sup(thetas[t] - th) > tol:
+            raise TheoremViolation(
+                f"td_lambda's theta after {t} steps is {fmt(thetas[t])}, but one TD(lambda) update of "
+                f"the previous {fmt(prev)} with the trace {fmt(z)} gives {fmt(th)} (lambda = {lam!r}, "
+                f"states {fmt(traj[: t + 1])}, discounts {fmt(discount[:t])})"
+            )
+
+
+@st.composite
+def _projection_problem(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    S = draw(st.integers(1, 7))
+    p = draw(st.integers(1, S))
+    Phi = rng.normal(size=(S, p)) * draw(st.sampled_from([1e-3, 1.0, 1e3]))
+    if draw(st.booleans()) and p > 1:
+        Phi[:, -1] = Phi[:, 0]  # a repeated feature: Phi not of full column rank
+    d = rng.dirichlet(np.ones(S)) + 1e-3
+    return {
+        "Phi": Phi,
+        "d": d / d.sum(),
+        "V": rng.normal(size=S) * draw(st.sampled_from([1e-6, 1.0, 1e6])),
+        "W": rng.normal(size=S),
+        "a": float(rng.normal()),
+    }
+
+
+@theorem(
+    id="weighted-projection",
+    title="The D-weighted projection is the orthogonal projection onto the features' span in the D-norm",
+    statement=r"""
+For a distribution $d > 0$ and $D = \operatorname{diag}(d)$, `weighted_norm` is
+$\|x\|_D = \sqrt{\sum_s d(s) x(s)^2}$, and `weighted_projection` is
+$\Pi V = \Phi\theta^*$ with $\theta^* \in \arg\min_\theta \|\Phi\theta - V\|_D$: the residual is
+$D$-orthogonal to every feature, $\Phi^\top D (V - \Pi V) = 0$; $\Pi$ is linear and
+idempotent ($\Pi \Pi V = \Pi V$), also when $\Phi$ has dependent columns; and Pythagoras holds,
+$\|V\|_D^2 = \|\Pi V\|_D^2 + \|V - \Pi V\|_D^2$, so $\|\Pi V\|_D \le \|V\|_D$ (the
+non-expansion behind the TD fixed point's error bound).
+""",
+    source="Tsitsiklis and Van Roy (1997), section IV; Sutton & Barto (2018), section 11.4, "
+    "equation (11.12)",
+    uses=("weighted_norm", "weighted_projection"),
+    strategy=_projection_problem(),
+    chapter="linear-fa",
+)
+def check_weighted_projection(ex: dict[str, Any], impl: Any) -> None:
+    Phi, d, V, W, a = ex["Phi"], ex["d"], ex["V"], ex["W"], ex["a"]
+    S = V.size
+    for x in (V, W):
+        got = float(call(impl, "weighted_norm", x.copy(), d.copy()))
+        want = math.sqrt(math.fsum(d * x**2))
+        if not math.isclose(got, want, rel_tol=1e-12, abs_tol=1e-300):
+            raise TheoremViolation(f"weighted_norm({fmt(x)}, d = {fmt(d)}) = {got!r}, not {want!r}")
+
+    def project(x: np.ndarray) -> np.ndarray:
+        return vector(call(impl, "weighted_projection", Phi.copy(), x.copy(), d.copy()), S,
+                      "weighted_projection(...)")  # fmt: skip
+
+    PV, PW = project(V), project(W)
+    # the residual's D-inner products with the features, against the scale they cancel from
+    scale = (1.0 + _sup(Phi)) * (1.0 + _sup(V)) * S
+    normal = Phi.T @ (d * (V - PV))
+    if _sup(normal) > 1e-8 * scale:
+        raise TheoremViolation(
+            f"Phi^T D (V - Pi V) = {fmt(normal)} is not 0: Pi V = {fmt(PV)} is not the D-orthogonal "
+            f"projection of V = {fmt(V)} (Phi = {fmt(Phi)}, d = {fmt(d)})"
+        )
+    # Pi V lies in the span of Phi: its own least-squares residual in the plain norm is 0
+    coef = scipy.linalg.lstsq(Phi, PV)[0]
+    if _sup(Phi @ coef - PV) > 1e-8 * (1.0 + _sup(PV)) * S:
+        raise TheoremViolation(f"Pi V = {fmt(PV)} is not in the span of Phi = {fmt(Phi)}")
+    if _sup(project(PV) - PV) > 1e-8 * (1.0 + _sup(V)) * S:
+        raise TheoremViolation(f"Pi is not idempotent: Pi Pi V = {fmt(project(PV))}, Pi V = {fmt(PV)}")
+    lin = project(a * V + W) - (a * PV + PW)
+    if _sup(lin) > 1e-8 * (1.0 + abs(a) * _sup(V) + _sup(W)) * S:
+        raise TheoremViolation(
+            f"Pi is not linear: Pi(a V + W) - (a Pi V + Pi W) = {fmt(lin)} (a = {a!r})"
+        )
+    n2 = math.fsum(d * V**2)
+    parts = math.fsum(d * PV**2) + math.fsum(d * (V - PV) ** 2)
+    if not math.isclose(n2, parts, rel_tol=1e-8, abs_tol=1e-300):
+        raise TheoremViolation(
+            f"||V||_D^2 = {n2!r}, but ||Pi V||_D^2 + ||V - Pi V||_D^2 = {parts!r}"
+        )
+
+
+@st.composite
+def _polynomial_problem(draw: Any) -> dict[str, Any]:
+    rng = np.random.default_rng(draw(seeds))
+    d = draw(st.integers(1, 3))
+    return {
+        "s": rng.uniform(-1, 1, size=(draw(st.integers(1, 5)), d)),
+        "degree": draw(st.integers(0, 4)),
+    }
+
+
+@theorem(
+    id="polynomial-features",
+    title="Polynomial features are every monomial of degree at most k, once, the constant first",
+    statement=r"""
+For states $s \in \mathbb R^d$ and a degree $k \ge 0$, `polynomial_features` has one column
+for each exponent vector $c \in \mathbb N^d$ with $\sum_i c_i \le k$, the monomial
+$\prod_i s_i^{c_i}$: $\binom{d + k}{k}$ columns, no monomial twice and none missing, the
+constant $c = 0$ first. The check evaluates the monomials it enumerates itself and matches
+them with the columns.
+""",
+    source="Sutton & Barto (2018), section 9.5.1, equation (9.17)",
+    uses=("polynomial_features",),
+    strategy=_polynomial_problem(),
+    chapter="linear-fa",
+)
+def check_polynomial_features(ex: dict[str, Any], impl: Any) -> None:
+    x, k = ex["s"], ex["degree"]
+    n, d = x.shape
+    count = math.comb(d + k, k)
+    got = matrix(call(impl, "polynomial_features", x.copy(), k), (n, count),
+                 f"polynomial_features(s, {k})")  # fmt: skip
+    exponents = [c for c in itertools.product(range(k + 1), repeat=d) if sum(c) <= k]
+    # evaluated at a generic point too, where distinct monomials differ
+    probe = np.vstack([x, np.linspace(0.3, 0.9, d)[None, :] ** np.arange(1, d + 1)[None, :]])
+    cols = matrix(call(impl, "polynomial_features", probe, k), (n + 1, count),
+                  f"polynomial_features(s, {k})")  # fmt: skip
+    if not np.allclose(got[:, 0], 1.0, rtol=0, atol=1e-15):
+        raise TheoremViolation(f"the first column of polynomial_features(s, {k}) is {fmt(got[:, 0])}, not 1")
+    unmatched = list(range(count))
+    for c in exponents:
+        want = np.prod(probe ** np.array(c)[None, :], axis=1)
+        hit = [j for j in unmatched if np.allclose(cols[:, j], want, rtol=1e-12, atol=1e-15)]
+        if not hit:
+            raise TheoremViolation(
+                f"polynomial_features(s, {k}) has no column for the monomial with exponents {c} "
+                f"(d = {d}): expected {fmt(want)} at s = {fmt(probe)}"
+            )
+        unmatched.remove(hit[0])
+
+
 # ---------------------------------------------------------------------------- discretization by sampling
 def _grid(low: np.ndarray, high: np.ndarray, res: np.ndarray) -> np.ndarray:
     """The grid's vertices in C order (the last dimension fastest), written out in the check."""
