@@ -8,6 +8,7 @@ mistakes in exact search and in the game rules.
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 from collections.abc import Callable, Sequence
@@ -295,3 +296,27 @@ def dirichlet_noise_unnormalized(
     """BUG: eta the Gamma(alpha) draws themselves, not divided by their sum."""
     p = np.asarray(priors, dtype=float)
     return (1.0 - epsilon) * p + epsilon * rng.gamma(float(alpha), size=p.size)
+
+
+# ---------------------------------------------------------------- tree reuse
+def advance_fresh(root: Any, action: int) -> Any:
+    """BUG: the subtree below the move returned with its statistics reset."""
+    child = root.children.get(action)
+    if child is None:
+        return None
+    fresh = copy.copy(child)
+    fresh.N, fresh.Q, fresh.children = 0, 0.0, {}
+    return fresh
+
+
+def advance_wrong_child(root: Any, action: int) -> Any:
+    """BUG: the child of another move (the next expanded one) is returned."""
+    moves = sorted(root.children)
+    if action not in root.children:
+        return None
+    return root.children[moves[(moves.index(action) + 1) % len(moves)]]
+
+
+def uct_reuse_resets(game: Any, state: Any, n: int, rng: Any, *args: Any, root: Any = None, **kw: Any) -> Any:
+    """BUG: a reused root is dropped and the search starts from a fresh tree."""
+    return ref.uct_search(game, state, n, rng, *args, **kw)

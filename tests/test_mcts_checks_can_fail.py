@@ -14,6 +14,9 @@ import pytest
 from mutant_harness import assert_caught, theorems_of
 
 MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
+    ("mcts-backup-is-mean", "advance resets the subtree", {"advance": mm.advance_fresh}),
+    ("mcts-backup-is-mean", "advance to another move", {"advance": mm.advance_wrong_child}),
+    ("mcts-backup-is-mean", "a reused root is dropped", {"uct_search": mm.uct_reuse_resets}),
     (
         "mcts-backup-is-mean",
         "same sign for both players",

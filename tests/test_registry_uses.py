@@ -372,6 +372,7 @@ WRONG: dict[str, Callable[..., Any]] = {
     "grundy": mcts_mutants.grundy_max_plus_one,
     "Nim": mcts_mutants.NimTakesOneLess,
     "ConnectFour": mcts_mutants.ConnectFourNoAntiDiagonal,
+    "advance": mcts_mutants.advance_fresh,
     # the nonzeros of an (S, A) model counted per state instead of per (state, action)
     "discretization_cost": lambda resolution, dim, n_actions, successors=None: {
         **ref.discretization_cost(resolution, dim, n_actions, successors),

@@ -257,10 +257,14 @@ leaves $N(s, a) = m$ and $Q(s, a) = \frac1m \sum_{j \le m} G^{(j)}_{\mathrm{move
 return to the player who chose $a$ ($G$ for player 0 and $-G$ for player 1 in a zero-sum
 game). Checked on random sequences of backups along the paths of a random tree, and on the
 tree `uct_search` grows: every node's $N$ is the number of simulations whose leaf lies at or
-below it, and its $Q$ the mean of their returns from its mover's side.
+below it, and its $Q$ the mean of their returns from its mover's side. The same holds when
+the search goes on in a reused tree: after a move, the subtree `advance` returns keeps its
+statistics (and is `None` for a move never expanded), and searching on from it adds the new
+simulations to the old ones (below its root, which as the search's root has no edge and no
+$Q$ of its own).
 """,
     source=f"{NOTES} (the backup step); {BROWNE}; Sutton & Barto (2018), equation (2.3)",
-    uses=("mcts_backup", "uct_search"),
+    uses=("mcts_backup", "uct_search", "advance"),
     strategy=_backup_examples(),
     chapter="mcts",
 )
@@ -307,8 +311,43 @@ def check_backup_is_mean(ex: dict[str, Any], impl: Any) -> None:
         return g
 
     rng = np.random.default_rng(ex["seed"])
-    root = call(impl, "uct_search", game, (), ex["n_simulations"], rng, rollout=rollout)
-    stack: list[tuple[tuple[int, ...], Any, int | None]] = [((), root, None)]
+    n_sim = ex["n_simulations"]
+    root = call(impl, "uct_search", game, (), n_sim, rng, rollout=rollout)
+    _check_tree_means(root, (), None, log, n_players, f"after {n_sim} simulations")
+    # Tree reuse: the subtree below a move keeps its statistics, and searching on from it
+    # adds the new simulations to them.
+    for a in sorted(getattr(root, "children", {})):
+        sub = call(impl, "advance", root, a)
+        n_sub, _ = _node_stats(sub, f"advance(root, {a})")
+        if n_sub != root.children[a].N:
+            raise TheoremViolation(
+                f"advance(root, {a}) has N = {n_sub}, but the root's child for move {a} had "
+                f"N = {root.children[a].N}: the subtree's statistics are not kept"
+            )
+        more = ex["n_simulations"] // 2 + 1
+        call(impl, "uct_search", game, (a,), more, rng, rollout=rollout, root=sub)
+        mover = _movers((a,), n_players)[-1]
+        what = f"after {n_sim} simulations, the move {a} and {more} more from the reused subtree"
+        _check_tree_means(sub, (a,), mover, log, n_players, what)
+        break
+    unexpanded = [a for a in range(3) if a not in getattr(root, "children", {})]
+    if unexpanded and call(impl, "advance", root, unexpanded[0]) is not None:
+        raise TheoremViolation(
+            f"advance(root, {unexpanded[0]}) of a move the search never expanded is not None"
+        )
+
+
+def _check_tree_means(
+    top: Any,
+    at: tuple[int, ...],
+    mover: int | None,
+    log: list[tuple[tuple[int, ...], float]],
+    n_players: int,
+    what: str,
+) -> None:
+    """Every node of the tree below ``top`` (the node of state ``at``) has N = the number of
+    logged simulations whose leaf lies at or below it, and Q = their mean to its mover."""
+    stack: list[tuple[tuple[int, ...], Any, int | None]] = [(at, top, mover)]
     while stack:
         path, node, mover = stack.pop()
         n, q = _node_stats(node, f"the node at {path}")
@@ -319,13 +358,15 @@ def check_backup_is_mean(ex: dict[str, Any], impl: Any) -> None:
         ]
         if n != len(through):
             raise TheoremViolation(
-                f"after {ex['n_simulations']} simulations the node at {path} has N = {n}, but "
+                f"{what} the node at {path} has N = {n}, but "
                 f"{len(through)} simulations ended at or below it"
             )
-        if path and abs(q - float(np.mean(through))) > 1e-9:
+        # the search's root has no edge of its own, so no Q (a reused root keeps the Q of its
+        # old edge, which the new simulations do not back up)
+        if path != at and abs(q - float(np.mean(through))) > 1e-9:
             raise TheoremViolation(
-                f"the node at {path} has Q = {q!r}; the returns through it to its mover (player {mover}) "
-                f"are {fmt(through)}, mean {float(np.mean(through))!r}"
+                f"{what} the node at {path} has Q = {q!r}; the returns through it to its mover "
+                f"(player {mover}) are {fmt(through)}, mean {float(np.mean(through))!r}"
             )
         for a, child in getattr(node, "children", {}).items():
             stack.append(((*path, a), child, _movers((*path, a), n_players)[-1]))
