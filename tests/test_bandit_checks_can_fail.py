@@ -277,6 +277,47 @@ def greedy_probs_first_only(q: Any) -> np.ndarray:
     return out
 
 
+# ---------------------------------------------------------------- strategies and testbed
+@dataclass(frozen=True)
+class EpsilonGreedyExploresOthers(ref.EpsilonGreedy):
+    """BUG: exploring picks one of the k - 1 non-greedy arms, never the greedy one."""
+
+    def select(self, state: BanditState, t: int, rng: np.random.Generator) -> np.ndarray:
+        Q = np.asarray(state.Q, dtype=float)
+        runs, k = Q.shape
+        greedy = np.argmax(Q, axis=1)
+        if k == 1:
+            return greedy
+        other = (greedy + 1 + rng.integers(k - 1, size=runs)) % k
+        return np.where(rng.random(runs) < self.epsilon_at(t), other, greedy)
+
+
+@dataclass(frozen=True)
+class SoftmaxTimesTau(ref.Softmax):
+    """BUG: exp(Q tau) instead of exp(Q / tau): a high temperature makes it greedier."""
+
+    def select(self, state: BanditState, t: int, rng: np.random.Generator) -> np.ndarray:
+        return np.asarray(ref.sample(ref.softmax_probs(state.Q, 1.0 / self.tau), rng))
+
+
+@dataclass(frozen=True)
+class EpsilonGreedyScheduleAtZero(ref.EpsilonGreedy):
+    """BUG: a schedule read at t = 0 at every step."""
+
+    def epsilon_at(self, t: int) -> float:
+        return super().epsilon_at(0)
+
+
+def mean_ignored_testbed(runs, rng, k=10, mean=0.0, sigma=1.0):
+    """BUG: the true values drawn around 0, whatever the mean."""
+    return ref.ten_armed_testbed(runs, rng, k=k, mean=0.0, sigma=sigma)
+
+
+def variance_for_sigma_testbed(runs, rng, k=10, mean=0.0, sigma=1.0):
+    """BUG: sigma^2 passed where the standard deviation sigma is expected."""
+    return ref.ten_armed_testbed(runs, rng, k=k, mean=mean, sigma=sigma**2)
+
+
 # ---------------------------------------------------------------- schedules
 @dataclass
 class MutableLinearSchedule:
@@ -323,6 +364,23 @@ def constant_schedule_decays(value: float) -> Any:
 
 
 MUTANTS = [
+    (
+        "strategies-choose-by-their-probabilities",
+        "exploring never picks the greedy arm",
+        {"EpsilonGreedy": EpsilonGreedyExploresOthers},
+    ),
+    (
+        "strategies-choose-by-their-probabilities",
+        "softmax multiplies by tau",
+        {"Softmax": SoftmaxTimesTau},
+    ),
+    (
+        "strategies-choose-by-their-probabilities",
+        "schedule read at t = 0",
+        {"EpsilonGreedy": EpsilonGreedyScheduleAtZero},
+    ),
+    ("ten-armed-testbed", "mean ignored", {"ten_armed_testbed": mean_ignored_testbed}),
+    ("ten-armed-testbed", "variance for sigma", {"ten_armed_testbed": variance_for_sigma_testbed}),
     (
         "epsilon-greedy-probabilities",
         "greedy on the first maximizer",

@@ -270,6 +270,130 @@ def _robbins_monro_sums() -> tuple[Any, Any]:
     )
 
 
+# ---------------------------------------------------------------------------- strategies and testbed
+@st.composite
+def _strategy_examples(draw: Any) -> dict[str, Any]:
+    k = draw(st.integers(1, 6))
+    if draw(st.booleans()):  # small integers: ties between maximizers
+        q = np.array(draw(st.lists(st.integers(-2, 2), min_size=k, max_size=k)), dtype=float)
+    else:
+        q = np.array(draw(st.lists(st.floats(-3, 3), min_size=k, max_size=k)))
+    return {
+        "q": q,
+        "epsilon": draw(st.floats(0.0, 1.0)),
+        "schedule": draw(st.booleans()),
+        "t": draw(st.integers(0, 50)),
+        "tau": draw(st.floats(0.05, 5.0)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+def _chooses_with(
+    name: str, actions: Any, probs: np.ndarray, M: int, q: np.ndarray
+) -> None:
+    """Hoeffding for each of the k frequencies, union bound: total probability DELTA."""
+    a = np.asarray(actions)
+    k = probs.size
+    if a.shape != (M,) or np.any((a < 0) | (a >= k)):
+        raise TheoremViolation(f"{name}.select returned shape {a.shape} or actions outside 0..{k - 1}")
+    freq = np.bincount(a.astype(np.int64), minlength=k) / M
+    radius = math.sqrt(math.log(2 * k / DELTA) / (2 * M))
+    worst = int(np.argmax(np.abs(freq - probs)))
+    if abs(freq[worst] - probs[worst]) > radius:
+        raise TheoremViolation(
+            f"{name} chose arm {worst} with frequency {freq[worst]:.4f} in {M} draws at Q = {fmt(q)}; "
+            f"its probability is {probs[worst]:.4f} (tolerance {radius:.4f})"
+        )
+
+
+@theorem(
+    id="strategies-choose-by-their-probabilities",
+    title="The epsilon-greedy and softmax strategies choose arms with their probabilities",
+    statement=r"""
+At step $t$, with estimates $Q_t$ over $k$ arms of which $m$ are maximizers, `EpsilonGreedy`
+chooses each maximizer with probability $(1 - \varepsilon_t)/m + \varepsilon_t/k$ and every
+other arm with probability $\varepsilon_t/k$, where $\varepsilon_t$ is its $\varepsilon$, or
+its schedule at $t$; `Softmax` chooses arm $a$ with probability
+$e^{Q_t(a)/\tau} / \sum_b e^{Q_t(b)/\tau}$. Checked on 4000 draws of each strategy's `select`
+from the same state, against these formulas written in the check, with false-failure
+probability at most $10^{-9}$ for each (Hoeffding with a union bound over the arms).
+""",
+    source=f"{NOTES}; Sutton & Barto (2018), sections 2.2 and 2.8, equation (13.2)",
+    uses=("EpsilonGreedy", "Softmax"),
+    strategy=_strategy_examples(),
+    chapter="bandits",
+)
+def check_strategies_choose_by_their_probabilities(ex: dict[str, Any], impl: Any) -> None:
+    q, eps, t, tau = ex["q"], ex["epsilon"], ex["t"], ex["tau"]
+    k, M = q.size, 4000
+    state = ref.BanditState(np.tile(q, (M, 1)), np.ones((M, k)), np.tile(q, (M, 1)))
+    rng = np.random.default_rng(ex["seed"])
+    if ex["schedule"]:
+        scale = 1.0 + 10 * eps
+        strategy = call(impl, "EpsilonGreedy", ref.inverse_schedule(scale, 1.0))
+        eps_t = min(1.0, scale / (t + 1.0))
+    else:
+        strategy, eps_t = call(impl, "EpsilonGreedy", eps), eps
+    best = q == q.max()
+    greedy = (1.0 - eps_t) * best / best.sum() + eps_t / k
+    _chooses_with(f"EpsilonGreedy (epsilon_t = {eps_t:.4g})", strategy.select(state, t, rng),
+                       greedy, M, q)  # fmt: skip
+    z = np.exp((q - q.max()) / tau)
+    _chooses_with(f"Softmax(tau = {tau!r})", call(impl, "Softmax", tau).select(state, t, rng),
+                       z / z.sum(), M, q)  # fmt: skip
+
+
+@st.composite
+def _testbed_examples(draw: Any) -> dict[str, Any]:
+    return {
+        "runs": draw(st.integers(50, 400)),
+        "k": draw(st.integers(1, 10)),
+        "mean": draw(st.floats(-3.0, 3.0)),
+        "sigma": draw(st.floats(0.1, 3.0)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+@theorem(
+    id="ten-armed-testbed",
+    title="The testbed draws q*(a) ~ N(mean, 1) and rewards R ~ N(q*(a), sigma^2)",
+    statement=r"""
+`ten_armed_testbed(runs, rng, k, mean, sigma)` is a bandit of `runs` independent rows of $k$
+arms whose true values $q_*(a)$ are independent draws from $N(\text{mean}, 1)$, and whose
+rewards are $R \sim N(q_*(a), \sigma^2)$ (Sutton & Barto's 10-armed testbed at $k = 10$,
+mean 0, $\sigma = 1$). Checked by Kolmogorov-Smirnov tests (`scipy.stats.kstest`) of the
+standardized values and of the standardized rewards of one pull of random arms, each at
+level $10^{-9}$.
+""",
+    source="Sutton & Barto (2018), section 2.3 (the 10-armed testbed; Figures 2.1, 2.2 and 2.4)",
+    uses=("ten_armed_testbed",),
+    strategy=_testbed_examples(),
+    chapter="bandits",
+)
+def check_ten_armed_testbed(ex: dict[str, Any], impl: Any) -> None:
+    runs, k, mean, sigma = ex["runs"], ex["k"], ex["mean"], ex["sigma"]
+    rng = np.random.default_rng(ex["seed"])
+    bandit = call(impl, "ten_armed_testbed", runs, rng, k=k, mean=mean, sigma=sigma)
+    q = np.asarray(bandit.means, dtype=float)
+    if q.shape != (runs, k):
+        raise TheoremViolation(f"ten_armed_testbed({runs}, rng, k={k}) has means of shape {q.shape}")
+    p = scipy.stats.kstest((q - mean).ravel(), "norm").pvalue
+    if p < DELTA:
+        raise TheoremViolation(
+            f"the testbed's q*(a) - mean are not N(0, 1): Kolmogorov-Smirnov p = {p:.2e} < {DELTA} "
+            f"(sample mean {q.mean():.4f}, standard deviation {q.std():.4f}; mean = {mean!r})"
+        )
+    a = rng.integers(k, size=runs)
+    r = np.asarray(bandit.pull(a, rng), dtype=float)
+    z = (r - q[np.arange(runs), a]) / sigma
+    p = scipy.stats.kstest(z, "norm").pvalue
+    if p < DELTA:
+        raise TheoremViolation(
+            f"the testbed's rewards minus q*(A) are not N(0, sigma^2 = {sigma**2:.4g}): "
+            f"Kolmogorov-Smirnov p = {p:.2e} < {DELTA} (their standard deviation {np.std(z) * sigma:.4f})"
+        )
+
+
 # ---------------------------------------------------------------------------- action selection
 @theorem(
     id="epsilon-greedy-probabilities",
