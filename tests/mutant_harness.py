@@ -55,3 +55,19 @@ def assert_caught(
 def theorems_of(module: str) -> set[str]:
     """Ids of the registered theorems whose checks live in ``module``."""
     return {t.id for t in theory.all_theorems() if t.check.__module__ == module}
+
+
+def edited(function: Any, old: str, new: str) -> Any:
+    """``function`` recompiled from its source with ``old`` replaced by ``new`` (once, and it
+    must be there), in its own module's namespace: the literal one-line mutant that mutation
+    testing plants, as a function of its own (the module is not changed)."""
+    import inspect
+    import textwrap
+
+    source = textwrap.dedent(inspect.getsource(function))
+    if source.count(old) != 1:
+        raise ValueError(f"{old!r} occurs {source.count(old)} times in {function.__name__}")
+    namespace = dict(vars(inspect.getmodule(function)))
+    exec(compile(source.replace(old, new), f"<mutant of {function.__name__}>", "exec"), namespace)  # noqa: S102
+    return namespace[function.__name__]
+

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 import scipy.linalg
-from mutant_harness import assert_caught, theorems_of
+from mutant_harness import assert_caught, edited, theorems_of
 
 import reference as ref
 from reference.continuous import (
@@ -413,6 +413,25 @@ def semi_gradient_td0_without_gamma(phi, r, discount, alpha, theta0=None):
     )
 
 
+# ---------------------------------------------------------------- the terminal sink
+#: BUG (a survivor of make mutate): the sink's rows placed at N % A instead of N * A.
+sink_rows_misplaced = edited(
+    ref.discretize_by_interpolation, "rows.append(N * A + np.arange(A))", "rows.append(N % A + np.arange(A))"
+)
+#: BUG: terminal vertices keep their reward.
+terminal_keeps_reward = edited(
+    ref.discretize_by_interpolation,
+    "R[:N, a] = np.where(end, 0.0, _real(reward(X, a), f\"reward(X, {a})\", 1))",
+    "R[:N, a] = _real(reward(X, a), f\"reward(X, {a})\", 1)",
+)
+#: BUG: a terminal successor is interpolated like any other point, not sent to the sink.
+successor_not_sunk = edited(
+    ref.discretize_by_interpolation,
+    "else end | np.asarray(terminal(Y), dtype=bool)",
+    "else end",
+)
+
+
 # ---------------------------------------------------------------- linear TD(lambda), projection, polynomials
 def td_lambda_without_lambda(phi, r, discount, alpha, lambda_, theta0=None):
     """BUG: the trace decays by gamma alone (lambda dropped)."""
@@ -470,6 +489,21 @@ def polynomial_constant_last(s, degree):
 
 
 MUTANTS = [
+    (
+        "discretization-terminal-sink",
+        "sink rows misplaced",
+        {"discretize_by_interpolation": sink_rows_misplaced},
+    ),
+    (
+        "discretization-terminal-sink",
+        "terminal vertices keep their reward",
+        {"discretize_by_interpolation": terminal_keeps_reward},
+    ),
+    (
+        "discretization-terminal-sink",
+        "terminal successors interpolated",
+        {"discretize_by_interpolation": successor_not_sunk},
+    ),
     ("linear-td-lambda-loop", "lambda dropped", {"td_lambda": td_lambda_without_lambda}),
     ("linear-td-lambda-loop", "trace not cut, gamma missing", {"td_lambda": td_lambda_trace_not_cut}),
     ("weighted-projection", "unweighted fit", {"weighted_projection": projection_unweighted}),

@@ -1935,6 +1935,88 @@ def check_discretization_cost(ex: dict[str, Any], impl: Any) -> None:
         )
 
 
+@st.composite
+def _sink_problem(draw: Any) -> dict[str, Any]:
+    ex = draw(_cost_problem())
+    rng = np.random.default_rng(draw(seeds))
+    ex["cut"] = float(rng.uniform(-1.0, 1.0))  # x_0 >= cut is terminal
+    ex["successor_terminal"] = draw(st.booleans())
+    return ex
+
+
+@theorem(
+    id="discretization-terminal-sink",
+    title="With a terminal test the discretized MDP gets one absorbing sink of reward 0",
+    statement=r"""
+With a terminal test, `discretize_by_interpolation` adds one state $N$ after the $N$ grid
+vertices: a terminal vertex moves to it with probability 1 and reward 0 under every action,
+a vertex whose successor is terminal moves to it with probability 1 and its reward, every
+other vertex keeps its interpolation weights (which the check computes itself), and each of
+the sink's $A$ rows puts probability 1 on the sink with reward 0: a proper absorbing state,
+so the discretized MDP's values are those of an episodic problem.
+""",
+    source=f"{NOTES}, sections 4.1 and 4.2; Sutton & Barto (2018), section 3.4 (absorbing states)",
+    uses=("discretize_by_interpolation",),
+    strategy=_sink_problem(),
+    chapter="continuous-state",
+)
+def check_discretization_terminal_sink(ex: dict[str, Any], impl: Any) -> None:
+    k, d, A, u, w, cut = ex["resolution"], ex["dim"], ex["n_actions"], ex["u"], ex["w"], ex["cut"]
+    low, high = -np.ones(d), np.ones(d)
+    X = _grid(low, high, np.full(d, k))
+    N = X.shape[0]
+    successor_terminal = ex["successor_terminal"]
+
+    def dynamics(Y: np.ndarray, a: int) -> np.ndarray:
+        return np.broadcast_to(low + (high - low) * u[a], np.shape(Y)).copy()
+
+    def reward(Y: np.ndarray, a: int) -> np.ndarray:
+        return np.asarray(Y, dtype=float) @ w[a] + 1.0
+
+    def terminal(Y: np.ndarray) -> np.ndarray:
+        Y = np.asarray(Y, dtype=float)
+        is_vertex = np.array([np.any(np.all(np.isclose(X, y), axis=1)) for y in Y])
+        # the vertices with x_0 >= cut, and (if so drawn) every successor point
+        return (Y[:, 0] >= cut) & is_vertex | (successor_terminal & ~is_vertex)
+
+    mdp = call(impl, "discretize_by_interpolation", dynamics, reward, low, high, k, A, 0.9,
+               terminal=terminal)  # fmt: skip
+    P = np.asarray(mdp.dense_P(), dtype=float)
+    R = np.asarray(mdp.R, dtype=float)
+    if P.shape != (N + 1, A, N + 1) or R.shape != (N + 1, A):
+        raise TheoremViolation(
+            f"with a terminal test the model has P of shape {P.shape} and R of shape {R.shape}, "
+            f"not {(N + 1, A, N + 1)} and {(N + 1, A)}: one sink state after the {N} vertices"
+        )
+    end = X[:, 0] >= cut
+    sink = np.zeros(N + 1)
+    sink[N] = 1.0
+    for a in range(A):
+        y = low + (high - low) * u[a]
+        # the interpolation weights of y, written out: the cell's corners and their products
+        h = (high - low) / (k - 1)
+        c = np.minimum(np.floor((y - low) / h), k - 2)
+        f = (y - low) / h - c
+        weights = np.zeros(N + 1)
+        for b in itertools.product((0, 1), repeat=d):
+            corner = low + (c + np.array(b)) * h
+            j = int(np.flatnonzero(np.all(np.isclose(X, corner), axis=1))[0])
+            weights[j] += float(np.prod(np.where(np.array(b) == 1, f, 1.0 - f)))
+        for s in range(N + 1):
+            if s == N or end[s] or successor_terminal:
+                want_p = sink
+                want_r = 0.0 if s == N or end[s] else float(X[s] @ w[a] + 1.0)
+            else:
+                want_p, want_r = weights, float(X[s] @ w[a] + 1.0)
+            where = "the sink" if s == N else ("terminal vertex" if end[s] else "vertex") + f" {s}"
+            if _sup(P[s, a] - want_p) > 1e-9 or abs(R[s, a] - want_r) > 1e-9 * (1.0 + abs(want_r)):
+                raise TheoremViolation(
+                    f"{where} under action {a}: P = {fmt(P[s, a])} and R = {R[s, a]!r}, but it should "
+                    f"be P = {fmt(want_p)}, R = {want_r!r} (sink = state {N}; successors terminal: "
+                    f"{successor_terminal})"
+                )
+
+
 # ---------------------------------------------------------------------------- feature model
 def _model_features(s: np.ndarray, a: np.ndarray, M: np.ndarray) -> np.ndarray:
     """phi(s, a) = tanh(M [s; a; 1]): bounded features, nonlinear in (s, a)."""
