@@ -17,6 +17,7 @@ from typing import Any
 from unittest import mock
 
 import numpy as np
+from mutant_harness import edited
 
 import reference as ref
 import reference.mcts
@@ -320,3 +321,25 @@ def advance_wrong_child(root: Any, action: int) -> Any:
 def uct_reuse_resets(game: Any, state: Any, n: int, rng: Any, *args: Any, root: Any = None, **kw: Any) -> Any:
     """BUG: a reused root is dropped and the search starts from a fresh tree."""
     return ref.uct_search(game, state, n, rng, *args, **kw)
+
+
+# ---------------------------------------------------------------- ties
+def best_action_first_tie(root: Any, rng: Any, rule: str = "visits") -> int:
+    """BUG (a survivor of make mutate): rng.random() % m in place of rng.random() * m, which
+    is always the first of the tied best children."""
+    wrong = edited(
+        reference.mcts._argmax_random,
+        "rng.random() * len(winners)",
+        "rng.random() % len(winners)",
+    )
+    with mock.patch.object(reference.mcts, "_argmax_random", wrong):
+        return int(ref.best_action(root, rng, rule))
+
+
+def best_action_value_ignores_unvisited(root: Any, rng: Any, rule: str = "visits") -> int:
+    """BUG: rule="value" takes the highest Q over all children, unvisited ones (Q = 0) too."""
+    if rule != "value":
+        return int(ref.best_action(root, rng, rule))
+    actions, N, Q = ref.root_statistics(root)
+    best = np.flatnonzero(Q == Q.max())
+    return int(actions[int(best[int(rng.random() * best.size)])])

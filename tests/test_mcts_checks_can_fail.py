@@ -14,6 +14,16 @@ import pytest
 from mutant_harness import assert_caught, theorems_of
 
 MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
+    (
+        "best-action-breaks-ties-at-random",
+        "always the first tie",
+        {"best_action": mm.best_action_first_tie},
+    ),
+    (
+        "best-action-breaks-ties-at-random",
+        "value rule counts unvisited children",
+        {"best_action": mm.best_action_value_ignores_unvisited},
+    ),
     ("mcts-backup-is-mean", "advance resets the subtree", {"advance": mm.advance_fresh}),
     ("mcts-backup-is-mean", "advance to another move", {"advance": mm.advance_wrong_child}),
     ("mcts-backup-is-mean", "a reused root is dropped", {"uct_search": mm.uct_reuse_resets}),

@@ -372,6 +372,71 @@ def _check_tree_means(
             stack.append(((*path, a), child, _movers((*path, a), n_players)[-1]))
 
 
+@st.composite
+def _tied_roots(draw: Any) -> dict[str, Any]:
+    k = draw(st.integers(1, 6))
+    N = draw(st.lists(st.integers(0, 3), min_size=k, max_size=k))
+    if max(N) == 0:
+        N[draw(st.integers(0, k - 1))] = 1
+    Q = draw(st.lists(st.sampled_from([-1.0, 0.0, 0.5, 1.0]), min_size=k, max_size=k))
+    return {"N": N, "Q": Q, "rule": draw(st.sampled_from(["visits", "value"])),
+            "seed": draw(st.integers(0, 2**32 - 1))}  # fmt: skip
+
+
+#: Draws of ``best-action-breaks-ties-at-random``, and its false-failure probability.
+TIE_DRAWS, TIE_DELTA = 2000, 1e-9
+
+
+@theorem(
+    id="best-action-breaks-ties-at-random",
+    title="The move after a search is a best child, tied best children equally likely",
+    statement=r"""
+After a search, `best_action(root, rng, rule)` returns a child of the root with the most
+visits ($\texttt{rule} = \texttt{"visits"}$) or with the highest $Q$ among the visited ones
+($\texttt{"value"}$), and breaks ties uniformly at random: each of the $m$ tied best children
+is returned with probability $1/m$, and no other child ever. Checked on roots with small
+integer counts and values, so that ties are common, over 2000 draws, by Hoeffding's
+inequality with a union bound over the children (false-failure probability at most
+$10^{-9}$).
+""",
+    source=f"{NOTES} (the move after the search); {BROWNE}, section 3.3.3",
+    uses=("best_action",),
+    strategy=_tied_roots(),
+    chapter="mcts",
+)
+def check_best_action_ties(ex: dict[str, Any], impl: Any) -> None:
+    N, Q, rule = ex["N"], ex["Q"], ex["rule"]
+    k = len(N)
+    game = ref.TreeGame([0.0] * k, 1)
+    root = ref.Node(game, ())
+    root.N = sum(N)
+    for a in range(k):
+        child = ref.Node(game, (a,), mover=0)
+        child.N, child.Q = N[a], Q[a]
+        root.children[a] = child
+    scores = np.array(N, dtype=float) if rule == "visits" else np.where(np.array(N) > 0, Q, -np.inf)
+    best = np.flatnonzero(scores == scores.max())
+    rng = np.random.default_rng(ex["seed"])
+    counts = np.zeros(k)
+    for _ in range(TIE_DRAWS):
+        a = call(impl, "best_action", root, rng, rule)
+        if a not in best:
+            raise TheoremViolation(
+                f"best_action(rule={rule!r}) chose {a!r} at a root with N = {N}, Q = {Q}: "
+                f"the best children are {best.tolist()}"
+            )
+        counts[int(a)] += 1
+    radius = math.sqrt(math.log(2 * k / TIE_DELTA) / (2 * TIE_DRAWS))
+    freq = counts[best] / TIE_DRAWS
+    worst = int(np.argmax(np.abs(freq - 1.0 / best.size)))
+    if abs(freq[worst] - 1.0 / best.size) > radius:
+        raise TheoremViolation(
+            f"best_action(rule={rule!r}) at a root with N = {N}, Q = {Q} chose the tied best "
+            f"child {int(best[worst])} with frequency {freq[worst]:.4f} in {TIE_DRAWS} draws, "
+            f"not 1/{best.size} (tolerance {radius:.4f})"
+        )
+
+
 # ---------------------------------------------------------------------------- UCT = UCB1
 @theorem(
     id="uct-at-the-root-is-ucb1",
