@@ -343,3 +343,11 @@ def best_action_value_ignores_unvisited(root: Any, rng: Any, rule: str = "visits
     actions, N, Q = ref.root_statistics(root)
     best = np.flatnonzero(Q == Q.max())
     return int(actions[int(best[int(rng.random() * best.size)])])
+
+
+#: BUG (a survivor of make mutate): v > best - tol, which drops every best move at tol = 0.
+optimal_actions_strict = edited(
+    ref.optimal_actions,
+    "return tuple(a for a, v in values.items() if v >= best - tol)",
+    "return tuple(a for a, v in values.items() if v > best - tol)",
+)

@@ -14,6 +14,7 @@ import pytest
 from mutant_harness import assert_caught, theorems_of
 
 MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
+    ("negamax-is-exact", "strict tolerance", {"optimal_actions": mm.optimal_actions_strict}),
     (
         "best-action-breaks-ties-at-random",
         "always the first tie",

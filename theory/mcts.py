@@ -736,12 +736,15 @@ def check_negamax(ex: dict[str, Any], impl: Any) -> None:
             values = [minimax(s, n_players, len(path) + 1) for s in sub]
             values = values if mover == 0 else [-x for x in values]
             best = {a for a, x in enumerate(values) if x == max(values)}
-            got_set = set(call(impl, "optimal_actions", game, path, table=table_moves))
-            if got_set != best:
-                raise TheoremViolation(
-                    f"optimal_actions at {path} = {sorted(got_set)}; the moves' values {values} "
-                    f"make {sorted(best)} optimal"
+            for tol in (1e-9, 0.0):  # the default, and exact ties (the payoffs are exact)
+                got_set = set(
+                    call(impl, "optimal_actions", game, path, table=table_moves, tol=tol)
                 )
+                if got_set != best:
+                    raise TheoremViolation(
+                        f"optimal_actions at {path} with tol = {tol!r} = {sorted(got_set)}; the "
+                        f"moves' values {values} make {sorted(best)} optimal"
+                    )
     game_ttt = call(impl, "TicTacToe")
     state: tuple[int, ...] = (0,) * 9
     for i in ex["tictactoe_moves"]:
