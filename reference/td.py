@@ -72,7 +72,7 @@ def _sequence(
         )
     if np.any((d < 0) | (d > 1)) or not np.all(np.isfinite(d)):
         i = int(np.flatnonzero(~((d >= 0) & (d <= 1)))[0])
-        raise ValueError(f"discount_t[{i}] = {d[i]!r} is not in [0, 1]")
+        raise ValueError(f"discount_t[{i}] = {float(d[i])!r} is not in [0, 1]")
     if v_t is None:
         return r, d
     v = _real(v_t, "v_t")
