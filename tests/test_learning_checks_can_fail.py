@@ -389,22 +389,22 @@ MUTANTS = [
     ),
     ("expected-sarsa-loop", "is SARSA", {"expected_sarsa": ref.sarsa}),
     (
-        "td-targets-are-backups",
+        "expected-sarsa-and-double-q-td-errors",
         "Double Q with one table",
         {"double_q_learning_td_error": double_q_one_table_td_error},
     ),
     (
-        "td-targets-are-backups",
+        "expected-sarsa-and-double-q-td-errors",
         "Double Q roles swapped",
         {"double_q_learning_td_error": double_q_roles_swapped},
     ),
     (
-        "td-targets-are-backups",
+        "expected-sarsa-and-double-q-td-errors",
         "Double Q ties to the highest action",
         {"double_q_learning_td_error": double_q_ties_to_the_highest},
     ),
     (
-        "td-targets-are-backups",
+        "expected-sarsa-and-double-q-td-errors",
         "Expected SARSA TD error negated",
         {"expected_sarsa_td_error": expected_sarsa_error_negated},
     ),

@@ -458,21 +458,10 @@ the SARSA target $R + \gamma Q(S', A')$ and the Expected SARSA target
 $R + \gamma \sum_{a'} \pi(a' \mid S') Q(S', a')$ both have mean
 $(T^\pi Q)(s, a) = R(s, a) + \gamma \sum_{s'} P_{sa}(s') \sum_{a'} \pi(a' \mid s') Q(s', a')$,
 and the Q-learning target $R + \gamma \max_{a'} Q(S', a')$ has mean
-$(T Q)(s, a) = R(s, a) + \gamma \sum_{s'} P_{sa}(s') \max_{a'} Q(s', a')$. The TD errors
-are these targets minus $Q(s, a)$ (`expected_sarsa_td_error` among them), and Double
-Q-learning's target $R + \gamma Q_2(S', \arg\max_{a'} Q(S', a'))$, with a second table $Q_2$
-and ties to the lowest action, has mean
-$R(s, a) + \gamma \sum_{s'} P_{sa}(s') Q_2(s', a^*(s'))$; with $Q_2 = Q$ it is Q-learning's.
+$(T Q)(s, a) = R(s, a) + \gamma \sum_{s'} P_{sa}(s') \max_{a'} Q(s', a')$.
 """,
-    source=f"{SB}, sections 6.4-6.7, equations (6.7)-(6.10); van Seijen et al. (2009); "
-    "van Hasselt (2010)",
-    uses=(
-        "expected_sarsa_target",
-        "expected_sarsa_td_error",
-        "sarsa_td_error",
-        "q_learning_td_error",
-        "double_q_learning_td_error",
-    ),
+    source=f"{SB}, sections 6.4-6.6, equations (6.7)-(6.9); van Seijen et al. (2009)",
+    uses=("expected_sarsa_target", "sarsa_td_error", "q_learning_td_error"),
     strategy=_mdp_policy_values(),
     chapter="td-control",
 )
@@ -536,6 +525,35 @@ def check_td_targets(ex: dict[str, Any], impl: Any) -> None:
             f"the SARSA target has mean {fmt(mean)}, but T^pi Q = {fmt(expected)}"
         )
 
+
+@theorem(
+    id="expected-sarsa-and-double-q-td-errors",
+    title="Expected SARSA's and Double Q-learning's TD errors are their targets minus Q(s, a)",
+    statement=r"""
+For every $Q$ and policy $\pi$, averaging over $S' \sim P_{sa}$: the Expected SARSA TD error
+plus $Q(s, a)$ has mean $(T^\pi Q)(s, a)$, and Double Q-learning's target
+$R + \gamma Q_2(S', \arg\max_{a'} Q(S', a'))$, with a second table $Q_2$ valuing the action
+that $Q$ selects (ties to the lowest action), has mean
+$R(s, a) + \gamma \sum_{s'} P_{sa}(s') Q_2(s', a^*(s'))$; with $Q_2 = Q$ it is Q-learning's,
+$(T Q)(s, a)$.
+""",
+    source=f"{SB}, sections 6.6-6.7, equations (6.9)-(6.10); van Hasselt (2010)",
+    uses=("expected_sarsa_td_error", "double_q_learning_td_error"),
+    strategy=_mdp_policy_values(),
+    chapter="td-control",
+)
+def check_expected_sarsa_and_double_q_td_errors(ex: dict[str, Any], impl: Any) -> None:
+    mdp, pi, Q = ex["mdp"], ex["policy"], ex["Q"]
+    S, A = mdp.n_states, mdp.n_actions
+    P = mdp.dense_P()
+    expected = ref.q_from_v(mdp, np.einsum("sa,sa->s", pi, Q))
+    shape = (S, A, S)
+    r = np.broadcast_to(mdp.R[:, :, None], shape).copy()
+    d = np.full(shape, mdp.gamma)
+    q_next = np.broadcast_to(Q[None, None, :, :], shape + (A,)).copy()
+    probs = np.broadcast_to(pi[None, None, :, :], shape + (A,)).copy()
+    a_tm1 = np.broadcast_to(np.arange(A)[None, :, None], shape).copy()
+    tol = 10 * (_sup(Q) + _sup(mdp.R))
     q_tm1 = np.broadcast_to(Q[:, None, None, :], shape + (A,)).copy()
     es_error = call(
         impl, "expected_sarsa_td_error", q_tm1.copy(), a_tm1.copy(), r.copy(), d.copy(),
