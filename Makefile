@@ -91,6 +91,7 @@ mutate: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[mutate]"
 	MUTATE_MODULES="$(MUTATE_MODULES)" MUTATE_SUITES="$(MUTATE_SUITES)" MUTATE_SAMPLE="$(MUTATE_SAMPLE)" \
 	MUTATE_SEED="$(MUTATE_SEED)" MUTATE_EXAMPLES="$(MUTATE_EXAMPLES)" MUTATE_TIME_LIMIT="$(MUTATE_TIME_LIMIT)" \
+	MUTATE_AFTER_THEOREMS="$(MUTATE_AFTER_THEOREMS)" \
 	$(BIN)/python -m tools.mutate $(MUTATE_ARGS)
 
 lint: $(STAMP)

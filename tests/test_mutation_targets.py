@@ -185,3 +185,30 @@ def test_input_check_lines_are_the_refusals_only() -> None:
     from tools.mutate.__main__ import input_check_lines
 
     assert input_check_lines(source) == {2, 3, 4, 6, 7, 8}
+
+
+def test_check_plus_tests_counts_what_each_suite_killed() -> None:
+    """--after-theorems: the tests ran only the theorems' survivors, and the report adds the
+    two suites' kills over the non-equivalent mutants of the modules both judge."""
+
+    def mutant(outcome: str, occurrence: int) -> driver.Mutant:
+        return driver.Mutant("reference/x.py", "Op", occurrence, 1, None, outcome)
+
+    theorems = driver.SessionResult(
+        "theorems",
+        "reference/x.py",
+        [mutant("killed", 0), mutant("killed", 1), mutant("survived", 2), mutant("survived", 3)],
+    )
+    tests = driver.SessionResult(
+        "tests",
+        "reference/x.py",
+        [
+            mutant(driver.KILLED_BY_THEOREMS, 0),
+            mutant(driver.KILLED_BY_THEOREMS, 1),
+            mutant("killed", 2),
+            mutant("survived", 3),
+        ],
+    )
+    (line,) = driver.check_plus_tests([theorems, tests])
+    assert "the theorems killed 2, the tests 1 more, and 1 survive both" in line
+    assert "kill 3/4 = 75.0%" in line

@@ -41,6 +41,8 @@ Options (``make mutate`` passes the ``MUTATE_*`` variables of the same names)::
   --out DIR                               sessions, configs and reports (default build/mutate)
   --resume                                go on with the sessions of an interrupted run (of
                                           the same source: mutants are positions in it)
+  --after-theorems     MUTATE_AFTER_THEOREMS  the tests run only the mutants the theorems did
+                                          not kill, and the report adds what both kill together
 """
 
 from __future__ import annotations
@@ -91,6 +93,8 @@ BIN = Path(sys.executable).parent
 COPIED = ("reference", "theory", "tests", "tools", "pyproject.toml")
 SUITES = ("theorems", "tests")
 NOT_SAMPLED = "not sampled"
+#: The tests' outcome of a mutant the theorems killed, under ``--after-theorems``.
+KILLED_BY_THEOREMS = "killed by the theorems"
 
 
 @dataclass
@@ -110,6 +114,7 @@ class Mutant:
     reason: str = ""  # why it is equivalent
     scope: str = ""  # the top-level function or class of the module the mutant is in
     in_check: bool = False  # in an input check (``if ...: raise``) or a docstring
+    operator_name: str = ""  # cosmic-ray's own name of the operator, with its prefix
 
 
 @dataclass
@@ -214,9 +219,17 @@ def cosmic_ray(tool: str, *arguments: str, tree: Path, env: dict[str, str]) -> N
 
 # ------------------------------------------------------------------------------ one session
 def run_session(
-    suite: str, module: str, tree: Path, env: dict[str, str], args: argparse.Namespace
+    suite: str,
+    module: str,
+    tree: Path,
+    env: dict[str, str],
+    args: argparse.Namespace,
+    only: set[tuple[str, int]] | None = None,
 ) -> SessionResult:
-    """Init, filter, sample and execute the cosmic-ray session of one module and suite."""
+    """Init, filter, sample and execute the cosmic-ray session of one module and suite.
+
+    ``only``: run no mutant outside it (operator, occurrence), recording the others as
+    killed by the theorems (``--after-theorems``)."""
     from cosmic_ray.config import load_config, serialize_config
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
@@ -282,6 +295,18 @@ def run_session(
                         output=NOT_SAMPLED, worker_outcome=WorkerOutcome.SKIPPED
                     ),
                 )
+            if only is not None:
+                done_by_theorems = [
+                    job for key, job in pending if key in chosen and key not in only
+                ]
+                if done_by_theorems:
+                    db.set_multiple_results(
+                        done_by_theorems,
+                        WorkResult(
+                            output=KILLED_BY_THEOREMS,
+                            worker_outcome=WorkerOutcome.SKIPPED,
+                        ),
+                    )
     with use_db(str(session), WorkDB.Mode.open) as db:
         todo = len(db.pending_work_items)
     print(
@@ -362,12 +387,15 @@ def collect(session: Path, tree: Path) -> list[Mutant]:
                 "pending",
                 scope=scope,
                 in_check=line in checks[module],
+                operator_name=spec.operator_name,
             )
             if res is None:
                 pass
             elif res.worker_outcome == WorkerOutcome.SKIPPED:
                 mutant.outcome = (
-                    NOT_SAMPLED if res.output == NOT_SAMPLED else "filtered"
+                    res.output
+                    if res.output in (NOT_SAMPLED, KILLED_BY_THEOREMS)
+                    else "filtered"
                 )
             elif (
                 res.worker_outcome == WorkerOutcome.NORMAL
@@ -485,6 +513,8 @@ def report(
             "",
             f"Kill rate of the non-equivalent mutants run: {killed}/{judged} = {total}.",
         ]
+        if suite == "tests" and args.after_theorems:
+            lines += ["", *check_plus_tests(results)]
         if suite == "theorems":
             # the algorithm: outside input checks, in code the theorems call
             core = [
@@ -572,6 +602,27 @@ def report(
     return "\n".join(lines) + "\n"
 
 
+def check_plus_tests(results: list[SessionResult]) -> list[str]:
+    """With ``--after-theorems``: how many non-equivalent mutants the theorems and the tests
+    kill together, the tests having run only what the theorems left alive."""
+    theorems = {r.module: r for r in results if r.suite == "theorems" and not r.note}
+    by_theorems = by_tests = alive = 0
+    for r in results:
+        if r.suite != "tests" or r.module not in theorems:
+            continue
+        by_theorems += theorems[r.module].count("killed")
+        by_tests += r.count("killed")
+        alive += r.count("survived")
+    judged = by_theorems + by_tests + alive
+    rate = f" = {100 * (by_theorems + by_tests) / judged:.1f}%" if judged else ""
+    return [
+        f"The tests ran only the mutants the theorems left alive (`--after-theorems`). Of the "
+        f"{judged} non-equivalent mutants of the modules both judge, the theorems killed "
+        f"{by_theorems}, the tests {by_tests} more, and {alive} survive both: the check plus "
+        f"the tests kill {by_theorems + by_tests}/{judged}{rate}.",
+    ]
+
+
 def describe(m: Mutant) -> str:
     name = m.scope + (f".{m.function}" if m.function and m.function != m.scope else "")
     where = f"{m.module}:{m.line}" + (f" in {name}" if name else "")
@@ -611,6 +662,11 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "mutate")
     parser.add_argument("--resume", action="store_true")
+    parser.add_argument(
+        "--after-theorems",
+        action="store_true",
+        default=bool(env("MUTATE_AFTER_THEOREMS")),
+    )
     args = parser.parse_args(argv)
     known = reference_modules()
     args.modules = args.modules or known
@@ -638,8 +694,17 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     start = time.perf_counter()
     for module in args.modules:
+        survivors: set[tuple[str, int]] | None = None
         for suite in args.suites:
-            results.append(run_session(suite, module, tree, env, args))
+            only = survivors if suite == "tests" and args.after_theorems else None
+            result = run_session(suite, module, tree, env, args, only)
+            results.append(result)
+            if suite == "theorems" and not result.note:
+                survivors = {
+                    (m.operator_name, m.occurrence)
+                    for m in result.mutants
+                    if m.outcome in ("survived", "error")
+                }
     wrongly_listed = mark_equivalents(results, entries)
     text = report(results, wrongly_listed, args)
     (args.out / "report.md").write_text(text, encoding="utf-8")
