@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from mutant_harness import assert_caught, overlay, theorems_of
+from mutant_harness import assert_caught, edited, overlay, theorems_of
 
 import reference as ref
 import theory
@@ -302,7 +302,40 @@ def mpi_undiscounted_evaluation(
     return PlanningResult(TV, Q.argmax(axis=1), Q, k)
 
 
+# ---------------------------------------------------------------- defaults and residuals
+#: BUG (a survivor of make mutate): the default tolerance 1.00000001 for 1e-8.
+vi_default_tol_wrong = edited(ref.value_iteration, "tol: float = 1e-8,", "tol: float = 1.00000001,")
+#: BUG (a survivor of make mutate): MPI records |T V + V| as its residual.
+mpi_residual_of_the_sum = edited(
+    ref.modified_policy_iteration,
+    "residuals.append(float(np.max(np.abs(TV - V))))",
+    "residuals.append(float(np.max(np.abs(TV + V))))",
+)
+
+
+def vi_residuals_shifted(mdp: TabularMDP, *args: Any, **kwargs: Any) -> PlanningResult:
+    """BUG: the residuals recorded one sweep late (a leading 0 and the last one dropped)."""
+    res = ref.value_iteration(mdp, *args, **kwargs)
+    shifted = np.concatenate([[0.0], res.residuals[:-1]]) if res.residuals.size > 1 else res.residuals
+    return PlanningResult(res.V, res.policy, res.Q, res.iterations, shifted)
+
+
 MUTANTS = [
+    (
+        "value-iteration-epsilon-optimal",
+        "default tolerance wrong",
+        {"value_iteration": vi_default_tol_wrong},
+    ),
+    (
+        "value-iteration-epsilon-optimal",
+        "residuals one sweep late",
+        {"value_iteration": vi_residuals_shifted},
+    ),
+    (
+        "modified-policy-iteration-epsilon-optimal",
+        "residual of T V + V",
+        {"modified_policy_iteration": mpi_residual_of_the_sum},
+    ),
     (
         "bellman-contraction",
         "missing discount",

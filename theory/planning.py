@@ -110,7 +110,12 @@ def _mdp_and_epsilon(draw: Any) -> dict[str, Any]:
     # epsilon relative to the scale of the values, so that a stopping rule that is off by
     # the factor (1 - gamma) / (2 gamma), or by 2, is caught.
     rel = draw(st.floats(1e-4, 0.3))
-    return {"mdp": mdp, "epsilon": rel * (1.0 + value_scale(mdp))}
+    return {
+        "mdp": mdp,
+        "epsilon": rel * (1.0 + value_scale(mdp)),
+        # the planner called without tol, judged at its documented default
+        "default_tol": draw(st.booleans()),
+    }
 
 
 def _any_planning_mdp() -> st.SearchStrategy[dict[str, Any]]:
@@ -333,7 +338,9 @@ def check_rate(ex: dict[str, Any], impl: Any) -> None:
 `value_iteration(mdp, tol=epsilon)` stops once
 $\|V_{k+1} - V_k\|_\infty < \varepsilon (1-\gamma) / (2\gamma)$, at $V = V_{k+1}$ with
 $\|V - V^*\|_\infty < \varepsilon / 2$, whose greedy policy $\pi$ is $\varepsilon$-optimal:
-$V^\pi(s) \ge V^*(s) - \varepsilon$ for every state.
+$V^\pi(s) \ge V^*(s) - \varepsilon$ for every state. The same holds for `value_iteration(mdp)` at
+its default $\varepsilon = 10^{-8}$, and its `residuals` are $\|V_{k+1} - V_k\|_\infty$, one
+per sweep, the last the first below the threshold.
 """,
     source=f"Puterman (1994), Theorem 6.3.1; Williams and Baird (1993); {NOTES}, section 2",
     uses=("value_iteration",),
@@ -344,12 +351,55 @@ def check_epsilon_optimal(ex: dict[str, Any], impl: Any) -> None:
     _check_epsilon_optimal_planner("value_iteration", ex, impl)
 
 
+#: The documented default tolerances of the planners (their docstrings and signatures).
+DEFAULT_TOL = {
+    "value_iteration": 1e-8,
+    "gauss_seidel_value_iteration": 1e-8,
+    "modified_policy_iteration": 1e-8,
+}
+
+
 def _check_epsilon_optimal_planner(name: str, ex: dict[str, Any], impl: Any) -> None:
     """``name(mdp, tol=epsilon)`` returns V within epsilon / 2 of V* and an epsilon-optimal
-    policy (Puterman 1994, Theorem 6.3.1). V* comes from the brute-force oracle and V^pi from
-    the oracle's dense solve, never from the reference's planners."""
+    policy (Puterman 1994, Theorem 6.3.1), and so does ``name(mdp)`` for the documented
+    default epsilon; the last residual it records is the one that met the stopping rule. V*
+    comes from the brute-force oracle and V^pi from the oracle's dense solve, never from the
+    reference's planners."""
+    if ex.get("default_tol"):
+        ex = {**ex, "epsilon": DEFAULT_TOL[name]}
+        res = call(impl, name, ex["mdp"])
+    else:
+        res = call(impl, name, ex["mdp"], tol=ex["epsilon"])
+    _check_stopping_residual(name, ex, res)
+    _check_near_optimal(name, ex, res)
+
+
+def _check_stopping_residual(name: str, ex: dict[str, Any], res: Any) -> None:
+    """The last residual recorded is below the stopping threshold epsilon (1 - gamma) / (2 gamma)
+    (or exactly 0); for value iteration, whose residuals are ||V_{k+1} - V_k|| of every
+    sweep, it is the first one that is, and there is one per sweep."""
     mdp, eps = ex["mdp"], ex["epsilon"]
-    res = call(impl, name, mdp, tol=eps)
+    g = mdp.gamma
+    residuals = np.asarray(getattr(res, "residuals", []), dtype=float)
+    if g == 0 or residuals.size == 0:
+        return
+    threshold = eps * (1 - g) / (2 * g)
+    if not (residuals[-1] < threshold or residuals[-1] == 0.0):
+        raise TheoremViolation(
+            f"{name}(tol = {eps:.6g}) stopped with the residual {residuals[-1]:.6g}, which is not "
+            f"below epsilon (1 - gamma) / (2 gamma) = {threshold:.6g} (gamma = {g})"
+        )
+    if name == "value_iteration":
+        early = np.flatnonzero((residuals[:-1] < threshold) & (residuals[:-1] > 0))
+        if early.size or residuals.size != int(res.iterations):
+            raise TheoremViolation(
+                f"value_iteration(tol = {eps:.6g}) made {res.iterations} sweeps with residuals "
+                f"{fmt(residuals)}: one per sweep, stopping at the first below {threshold:.6g}"
+            )
+
+
+def _check_near_optimal(name: str, ex: dict[str, Any], res: Any) -> None:
+    mdp, eps = ex["mdp"], ex["epsilon"]
     V = vector(res.V, mdp.n_states, f"{name}(...).V")
     policy = int_policy(res.policy, mdp, f"{name}(...).policy")
     V_star, _ = orc.optimal(mdp)
@@ -379,7 +429,8 @@ Updating the states in place, each with the newest values, is a $\gamma$-contrac
 fixed point $V^*$; `gauss_seidel_value_iteration(mdp, tol=epsilon)`, certified by one
 ordinary backup with $\|T V - V\|_\infty < \varepsilon (1-\gamma) / (2\gamma)$, returns $T V$
 with $\|T V - V^*\|_\infty < \varepsilon / 2$ and a policy $\pi$ with
-$V^\pi(s) \ge V^*(s) - \varepsilon$ for every state.
+$V^\pi(s) \ge V^*(s) - \varepsilon$ for every state; so does the call with the default
+$\varepsilon = 10^{-8}$.
 """,
     source="Puterman (1994), section 6.3.3 and Theorem 6.3.1; Sutton & Barto (2018), section 4.5",
     uses=("gauss_seidel_value_iteration",),
@@ -398,7 +449,9 @@ Modified policy iteration, $\pi_{n+1} = \mathrm{greedy}(V_n)$,
 $V_{n+1} = (T^{\pi_{n+1}})^m T V_n$, converges to $V^*$ for every $m \ge 0$, and
 `modified_policy_iteration(mdp, tol=epsilon)`, stopping once
 $\|T V_n - V_n\|_\infty < \varepsilon (1-\gamma) / (2\gamma)$, returns $V = T V_n$ with
-$\|V - V^*\|_\infty < \varepsilon / 2$ and an $\varepsilon$-optimal policy.
+$\|V - V^*\|_\infty < \varepsilon / 2$ and an $\varepsilon$-optimal policy; so does
+`modified_policy_iteration(mdp)` at its default $\varepsilon = 10^{-8}$, and the last of its
+`residuals` is the $\|T V_n - V_n\|_\infty$ that met the threshold.
 """,
     source="Puterman (1994), section 6.5, Theorem 6.5.5; Sutton & Barto (2018), section 4.6",
     uses=("modified_policy_iteration",),
