@@ -9,6 +9,7 @@ pasted back into Python fails again, and that the reference passes on it.
 from __future__ import annotations
 
 from typing import Any
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -432,6 +433,40 @@ successor_not_sunk = edited(
 )
 
 
+#: BUG (a survivor of make mutate): int64 indices always (S A == 2^31 for S A < 2^31), twice
+#: the index bytes the cost counts.
+assemble_int64 = edited(
+    ref.continuous._assemble,
+    "index = np.int32 if S * A < 2**31 else np.int64",
+    "index = np.int32 if S * A == 2**31 else np.int64",
+)
+
+
+def interpolation_int64(*args: Any, **kwargs: Any) -> Any:
+    with mock.patch.object(ref.continuous, "_assemble", assemble_int64):
+        return ref.discretize_by_interpolation(*args, **kwargs)
+
+
+# ---------------------------------------------------------------- interpolation weights
+#: BUG (a survivor of make mutate): the last cell's index capped at k - 1, not k - 2, so a
+#: state on the upper face has corners off the grid.
+weights_cell_off_the_grid = edited(
+    ref.interpolation_weights,
+    "c = np.minimum(np.floor(z).astype(np.int64), res - 2)",
+    "c = np.minimum(np.floor(z).astype(np.int64), res - 1)",
+)
+#: BUG: the weights of the far corner and the near corner exchanged (u for 1 - u).
+weights_flipped = edited(
+    ref.interpolation_weights,
+    "np.where(corners[None] == 1, u[:, None, :], 1.0 - u[:, None, :]), axis=2",
+    "np.where(corners[None] == 1, 1.0 - u[:, None, :], u[:, None, :]), axis=2",
+)
+#: BUG: states outside the box not clipped first.
+weights_unclipped = edited(
+    ref.interpolation_weights, "z = (np.clip(s, lo, hi) - lo) / h", "z = (s - lo) / h"
+)
+
+
 # ---------------------------------------------------------------- linear TD(lambda), projection, polynomials
 def td_lambda_without_lambda(phi, r, discount, alpha, lambda_, theta0=None):
     """BUG: the trace decays by gamma alone (lambda dropped)."""
@@ -489,6 +524,10 @@ def polynomial_constant_last(s, degree):
 
 
 MUTANTS = [
+    ("discretization-cost", "int64 indices", {"discretize_by_interpolation": interpolation_int64}),
+    ("interpolation-weights", "cell off the grid", {"interpolation_weights": weights_cell_off_the_grid}),
+    ("interpolation-weights", "weights flipped", {"interpolation_weights": weights_flipped}),
+    ("interpolation-weights", "not clipped", {"interpolation_weights": weights_unclipped}),
     (
         "discretization-terminal-sink",
         "sink rows misplaced",

@@ -373,6 +373,11 @@ WRONG: dict[str, Callable[..., Any]] = {
     "Nim": mcts_mutants.NimTakesOneLess,
     "ConnectFour": mcts_mutants.ConnectFourNoAntiDiagonal,
     "advance": mcts_mutants.advance_fresh,
+    # each corner given the weight of the opposite corner
+    "interpolation_weights": lambda *args: (
+        (out := ref.interpolation_weights(*args))[0],
+        out[1][:, ::-1],
+    ),
     # the temperature inverted: exp(Q tau) for exp(Q / tau)
     "Softmax": lambda tau=0.1, alpha=None, q0=0.0: ref.Softmax(1.0 / tau, alpha, q0),
     # the nonzeros of an (S, A) model counted per state instead of per (state, action)

@@ -736,6 +736,71 @@ def check_nearest_vertex(ex: dict[str, Any], impl: Any) -> None:
         )
 
 
+@st.composite
+def _interpolation_queries(draw: Any) -> dict[str, Any]:
+    ex = draw(_grid_queries())
+    rng = np.random.default_rng(draw(seeds))
+    low, high, s = ex["low"], ex["high"], ex["states"]
+    # the corners of the box and points on its faces, where a cell index can run off the grid
+    corners = np.where(rng.random((3, low.size)) < 0.5, low, high)
+    face = s[:2].copy()
+    face[:, 0] = high[0]
+    ex["states"] = np.vstack([s, corners, face])
+    return ex
+
+
+@theorem(
+    id="interpolation-weights",
+    title="Interpolation weights are a distribution over a cell's corners that reproduces the state",
+    statement=r"""
+For every state $s$ (clipped onto the box first), `interpolation_weights` returns $2^d$
+vertices and weights $w_b \ge 0$ with $\sum_b w_b = 1$ and $\sum_b w_b x_b = s$: the corners
+of one grid cell that contains $s$, each weighted by
+$\prod_i u_i^{b_i}(1 - u_i)^{1 - b_i}$ for the position $u \in [0, 1]^d$ of $s$ in the cell.
+Checked on random states, some outside the box, and on the box's corners and faces (the
+upper edge belongs to the last cell).
+""",
+    source=f"{NOTES}, section 4.1; Munos and Moore (2002), section 3; Gordon (1995)",
+    uses=("interpolation_weights",),
+    strategy=_interpolation_queries(),
+    chapter="continuous-state",
+)
+def check_interpolation_weights(ex: dict[str, Any], impl: Any) -> None:
+    low, high, res, s = ex["low"], ex["high"], ex["resolution"], ex["states"]
+    d, n = low.size, s.shape[0]
+    k = np.broadcast_to(np.asarray(res), (d,))
+    multi = np.indices(tuple(k)).reshape(d, -1).T
+    X = low + multi * (high - low) / (k - 1)
+    out = call(impl, "interpolation_weights", s.copy(), low.copy(), high.copy(), res)
+    idx, w = (np.asarray(a) for a in out)
+    shapes_ok = idx.shape == (n, 2**d) and w.shape == (n, 2**d)
+    if not shapes_ok or np.any((idx < 0) | (idx >= X.shape[0])):
+        raise TheoremViolation(
+            f"interpolation_weights returned indices {fmt(idx)} and weights of shape {w.shape}, not "
+            f"({n}, {2**d}) indices in 0..{X.shape[0] - 1}"
+        )
+    clipped = np.clip(s, low, high)
+    h = (high - low) / (k - 1)
+    scale = 1.0 + _sup(low) + _sup(high)
+    for i in range(n):
+        corners = multi[idx[i]]
+        span = corners.max(axis=0) - corners.min(axis=0)
+        if np.any(w[i] < -1e-12) or abs(w[i].sum() - 1.0) > 1e-12 or np.any(span > 1):
+            raise TheoremViolation(
+                f"at s = {fmt(s[i])} the weights {fmt(w[i])} on the vertices {fmt(corners)} are not a "
+                "distribution over the corners of one cell"
+            )
+        if _sup(w[i] @ X[idx[i]] - clipped[i]) > 1e-12 * scale:
+            raise TheoremViolation(
+                f"at s = {fmt(s[i])} (clipped {fmt(clipped[i])}) the weights {fmt(w[i])} on the "
+                f"vertices {fmt(X[idx[i]])} reproduce {fmt(w[i] @ X[idx[i]])}, not s"
+            )
+        inside = np.all((X[idx[i]].min(axis=0) - 1e-12 * scale <= clipped[i])
+                        & (clipped[i] <= X[idx[i]].max(axis=0) + 1e-12 * scale))  # fmt: skip
+        if not inside or np.any(h <= 0):
+            raise TheoremViolation(f"the cell {fmt(X[idx[i]])} does not contain s = {fmt(clipped[i])}")
+
+
 # ---------------------------------------------------------------------------- averagers
 @st.composite
 def _averager_problem(draw: Any) -> dict[str, Any]:
@@ -1919,7 +1984,13 @@ def check_discretization_cost(ex: dict[str, Any], impl: Any) -> None:
             f"{tuple(P.shape)} with {nonzero} nonzero probabilities, but discretization_cost says "
             f"{cost['states']} states and {cost['nonzeros']} nonzeros"
         )
-    if hasattr(P, "indices") and P.indices.dtype == np.int32:
+    if hasattr(P, "indices"):  # a sparse model: CSR with int32 indices, as the cost counts them
+        if P.indices.dtype != np.int32 or P.indptr.dtype != np.int32:
+            raise TheoremViolation(
+                f"the CSR model of {cost['states'] * A} rows has {P.indices.dtype} indices and "
+                f"{P.indptr.dtype} row offsets: below 2^31 entries they fit in int32, which the "
+                "cost counts (4 bytes each)"
+            )
         nbytes = P.data.nbytes + P.indices.nbytes + P.indptr.nbytes
         if stored != nonzero or nbytes != cost["sparse_bytes"]:
             raise TheoremViolation(
