@@ -799,8 +799,6 @@ def double_q_learning(
             total, t, s, mask = total + r, t + 1, s_next, mask_next
             if terminated or truncated:
                 break
-        if t == 0:
-            firsts.append(-1)
         returns.append(total)
         lengths.append(t)
     Q_mean = (tables[0] + tables[1]) / 2.0
@@ -899,8 +897,6 @@ def tabular_dqn(
             total, t, s, mask = total + r, t + 1, s_next, _mask(info, A)
             if terminated or truncated:
                 break
-        if t == 0:
-            firsts.append(-1)
         returns.append(total)
         lengths.append(t)
         history.append(Q.copy())
