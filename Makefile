@@ -84,8 +84,9 @@ seeds: $(STAMP)
 # (a full run takes days on two cores; not part of `make test`). A subset, e.g.:
 #   make mutate MUTATE_MODULES="reference/bellman.py reference/exploration.py" MUTATE_SAMPLE=30
 # Variables: MUTATE_MODULES, MUTATE_SUITES (theorems tests), MUTATE_SAMPLE (a count or a
-# fraction per module), MUTATE_SEED, MUTATE_EXAMPLES, MUTATE_TIME_LIMIT; MUTATE_ARGS=--resume
-# goes on with an interrupted run. The report: build/mutate/report.md (see tools/mutate).
+# fraction per module), MUTATE_SEED, MUTATE_EXAMPLES, MUTATE_TIME_LIMIT, MUTATE_AFTER_THEOREMS
+# (1: the tests run only what the theorems left alive); MUTATE_ARGS=--resume goes on with an
+# interrupted run. The report: build/mutate/report.md (see tools/mutate).
 MUTATE_ARGS ?=
 mutate: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[mutate]"
