@@ -24,7 +24,13 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 BOOK = Path(__file__).resolve().parents[1] / "book"
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+def pytest_collection_modifyitems(
+    config: pytest.Config, items: list[pytest.Item]
+) -> None:
+    # the book's tests share one build, so one xdist worker runs them all; without xdist
+    # (``-p no:xdist``, as make mutate runs pytest) the marker does not exist
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
     for item in items:
         if item.get_closest_marker("book"):
             item.add_marker(pytest.mark.xdist_group("book"))
