@@ -154,6 +154,9 @@ def test_planning_tolerances_must_be_positive(tol: float) -> None:
         ref.iterative_policy_evaluation(mdp, np.zeros(3, dtype=int), tol=tol)
     with pytest.raises(ValueError, match="tol must be positive"):
         ref.value_iteration(mdp, tol=tol)
+    # modified policy iteration has no check of its own: _discounted_threshold's
+    with pytest.raises(ValueError, match="tol must be positive"):
+        ref.modified_policy_iteration(mdp, tol=tol)
 
 
 def test_modified_policy_iteration_accepts_m_zero() -> None:
