@@ -1525,9 +1525,7 @@ def check_linear_td(ex: dict[str, Any], impl: Any) -> None:
                 f"{fmt(expected)}; at theta_TD = A^-1 b = {fmt(theta_td)} the step must vanish (gamma = {g})"
             )
     traj, ends = ex["trajectory"], ex["ends"]
-    T = traj.size - 1
     discount = np.where(ends, 0.0, g)
-    steps = np.broadcast_to(np.asarray(ex["alpha"], dtype=float), (T,))
     out = call(
         impl,
         "semi_gradient_td0",
@@ -1537,32 +1535,43 @@ def check_linear_td(ex: dict[str, Any], impl: Any) -> None:
         ex["alpha"],
         theta.copy(),
     )
-    thetas = matrix(out, (T + 1, p), "semi_gradient_td0(...)")
-    # Row t must be one TD(0) update of row t - 1 (and row 0 theta_0): each row is checked
-    # against the update of the implementation's own previous row, so the tolerance is the
-    # rounding of one update, as above.
+    _check_linear_td_rows(ex, out, 0.0, "semi_gradient_td0")
+
+
+def _check_linear_td_rows(ex: dict[str, Any], out: Any, lam: float, name: str) -> None:
+    """Row t of ``out`` must be one TD(lambda) update of row t - 1 (and row 0 theta_0), with
+    the accumulating trace z_t = gamma_{t-1} lambda z_{t-1} + phi(s_t) computed here (lambda
+    = 0: TD(0), z_t = phi(s_t)). Each row is checked against the update of the
+    implementation's own previous row, so the tolerance is the rounding of one update: it
+    errs by at most 6 u alpha |delta| |z|_1 (p <= 6 terms per dot product), |delta| <= |r| +
+    2 |Phi| |theta|_1, and 1e-12 (1 + |r| + 2 |Phi| |theta|_1)(1 + |Phi|)(1 + |z|_1) is more
+    than 100 times that."""
+    Phi, r, theta, traj = ex["Phi"], ex["r"], ex["theta"], ex["trajectory"]
+    T, p = traj.size - 1, Phi.shape[1]
+    discount = np.where(ex["ends"], 0.0, ex["gamma"])
+    steps = np.broadcast_to(np.asarray(ex["alpha"], dtype=float), (T,))
+    thetas = matrix(out, (T + 1, p), f"{name}(...)")
+    z = np.zeros(p)
     for t in range(T + 1):
         prev = theta if t == 0 else thetas[t - 1]
         if t == 0:
             th = theta
         else:
             x, x1 = Phi[traj[t - 1]], Phi[traj[t]]
-            th = (
-                prev
-                + steps[t - 1]
-                * (r[traj[t - 1]] + discount[t - 1] * (prev @ x1) - prev @ x)
-                * x
-            )
+            z = (discount[t - 2] * lam * z if t > 1 else z) + x
+            delta = r[traj[t - 1]] + discount[t - 1] * (prev @ x1) - prev @ x
+            th = prev + steps[t - 1] * delta * z
         tol = (
             1e-12
             * (1.0 + _sup(r) + 2 * _sup(Phi) * float(np.abs(prev).sum()))
             * (1.0 + _sup(Phi))
+            * (1.0 + float(np.abs(z).sum()))
         )
         if _sup(thetas[t] - th) > tol:
             raise TheoremViolation(
-                f"semi_gradient_td0's theta after {t} steps is {fmt(thetas[t])}, but one TD(0) update of "
-                f"the previous {fmt(prev)} gives {fmt(th)} (states {fmt(traj[: t + 1])}, discounts "
-                f"{fmt(discount[:t])}, alpha {fmt(steps[:t])})"
+                f"{name}'s theta after {t} steps is {fmt(thetas[t])}, but one update of the "
+                f"previous {fmt(prev)} with the trace {fmt(z)} gives {fmt(th)} (lambda = {lam!r}, "
+                f"states {fmt(traj[: t + 1])}, discounts {fmt(discount[:t])}, alpha {fmt(steps[:t])})"
             )
 
 
@@ -1594,36 +1603,11 @@ each row of the result against one update of the previous row.
 def check_linear_td_lambda_loop(ex: dict[str, Any], impl: Any) -> None:
     Phi, r, g, theta, lam = ex["Phi"], ex["r"], ex["gamma"], ex["theta"], ex["lambda_"]
     traj, ends = ex["trajectory"], ex["ends"]
-    T, p = traj.size - 1, Phi.shape[1]
     discount = np.where(ends, 0.0, g)
-    steps = np.broadcast_to(np.asarray(ex["alpha"], dtype=float), (T,))
     out = call(
         impl, "td_lambda", Phi[traj], r[traj[:-1]], discount, ex["alpha"], lam, theta.copy()
     )
-    thetas = matrix(out, (T + 1, p), "td_lambda(...)")
-    z = np.zeros(p)
-    for t in range(T + 1):
-        prev = theta if t == 0 else thetas[t - 1]
-        if t == 0:
-            th = theta
-        else:
-            x, x1 = Phi[traj[t - 1]], Phi[traj[t]]
-            z = (discount[t - 2] * lam * z if t > 1 else z) + x
-            delta = r[traj[t - 1]] + discount[t - 1] * (prev @ x1) - prev @ x
-            th = prev + steps[t - 1] * delta * z
-        # one update's rounding, as in linear-td-fixed-point, times the trace's size
-        tol = (
-            1e-12
-            * (1.0 + _sup(r) + 2 * _sup(Phi) * float(np.abs(prev).sum()))
-            * (1.0 + _sup(Phi))
-            * (1.0 + float(np.abs(z).sum()))
-        )
-        if _sup(thetas[t] - th) > tol:
-            raise TheoremViolation(
-                f"td_lambda's theta after {t} steps is {fmt(thetas[t])}, but one TD(lambda) update of "
-                f"the previous {fmt(prev)} with the trace {fmt(z)} gives {fmt(th)} (lambda = {lam!r}, "
-                f"states {fmt(traj[: t + 1])}, discounts {fmt(discount[:t])})"
-            )
+    _check_linear_td_rows(ex, out, lam, "td_lambda")
 
 
 @st.composite
