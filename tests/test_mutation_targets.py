@@ -9,6 +9,7 @@ the theorem command once, on the unmutated reference).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import subprocess
@@ -211,4 +212,9 @@ def test_check_plus_tests_counts_what_each_suite_killed() -> None:
     )
     (line,) = driver.check_plus_tests([theorems, tests])
     assert "the theorems killed 2, the tests 1 more, and 1 survive both" in line
+    assert "kill 3/4 = 75.0%" in line
+    # a module whose tests session did not run (a failing baseline) is left out entirely
+    other = dataclasses.replace(theorems, module="reference/y.py")
+    failed = driver.SessionResult("tests", "reference/y.py", note="the baseline fails")
+    (line,) = driver.check_plus_tests([theorems, tests, other, failed])
     assert "kill 3/4 = 75.0%" in line

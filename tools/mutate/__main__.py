@@ -608,8 +608,8 @@ def check_plus_tests(results: list[SessionResult]) -> list[str]:
     theorems = {r.module: r for r in results if r.suite == "theorems" and not r.note}
     by_theorems = by_tests = alive = 0
     for r in results:
-        if r.suite != "tests" or r.module not in theorems:
-            continue
+        if r.suite != "tests" or r.note or r.module not in theorems:
+            continue  # not a tests session, or one that did not run
         by_theorems += theorems[r.module].count("killed")
         by_tests += r.count("killed")
         alive += r.count("survived")
