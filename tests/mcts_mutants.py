@@ -318,7 +318,9 @@ def advance_wrong_child(root: Any, action: int) -> Any:
     return root.children[moves[(moves.index(action) + 1) % len(moves)]]
 
 
-def uct_reuse_resets(game: Any, state: Any, n: int, rng: Any, *args: Any, root: Any = None, **kw: Any) -> Any:
+def uct_reuse_resets(
+    game: Any, state: Any, n: int, rng: Any, *args: Any, root: Any = None, **kw: Any
+) -> Any:
     """BUG: a reused root is dropped and the search starts from a fresh tree."""
     return ref.uct_search(game, state, n, rng, *args, **kw)
 
@@ -336,7 +338,9 @@ def best_action_first_tie(root: Any, rng: Any, rule: str = "visits") -> int:
         return int(ref.best_action(root, rng, rule))
 
 
-def best_action_value_ignores_unvisited(root: Any, rng: Any, rule: str = "visits") -> int:
+def best_action_value_ignores_unvisited(
+    root: Any, rng: Any, rule: str = "visits"
+) -> int:
     """BUG: rule="value" takes the highest Q over all children, unvisited ones (Q = 0) too."""
     if rule != "value":
         return int(ref.best_action(root, rng, rule))

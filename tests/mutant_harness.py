@@ -66,8 +66,12 @@ def edited(function: Any, old: str, new: str) -> Any:
 
     source = textwrap.dedent(inspect.getsource(function))
     if source.count(old) != 1:
-        raise ValueError(f"{old!r} occurs {source.count(old)} times in {function.__name__}")
+        raise ValueError(
+            f"{old!r} occurs {source.count(old)} times in {function.__name__}"
+        )
     namespace = dict(vars(inspect.getmodule(function)))
-    exec(compile(source.replace(old, new), f"<mutant of {function.__name__}>", "exec"), namespace)  # noqa: S102
+    exec(
+        compile(source.replace(old, new), f"<mutant of {function.__name__}>", "exec"),
+        namespace,
+    )  # noqa: S102
     return namespace[function.__name__]
-

@@ -282,7 +282,9 @@ def greedy_probs_first_only(q: Any) -> np.ndarray:
 class EpsilonGreedyExploresOthers(ref.EpsilonGreedy):
     """BUG: exploring picks one of the k - 1 non-greedy arms, never the greedy one."""
 
-    def select(self, state: BanditState, t: int, rng: np.random.Generator) -> np.ndarray:
+    def select(
+        self, state: BanditState, t: int, rng: np.random.Generator
+    ) -> np.ndarray:
         Q = np.asarray(state.Q, dtype=float)
         runs, k = Q.shape
         greedy = np.argmax(Q, axis=1)
@@ -296,7 +298,9 @@ class EpsilonGreedyExploresOthers(ref.EpsilonGreedy):
 class SoftmaxTimesTau(ref.Softmax):
     """BUG: exp(Q tau) instead of exp(Q / tau): a high temperature makes it greedier."""
 
-    def select(self, state: BanditState, t: int, rng: np.random.Generator) -> np.ndarray:
+    def select(
+        self, state: BanditState, t: int, rng: np.random.Generator
+    ) -> np.ndarray:
         return np.asarray(ref.sample(ref.softmax_probs(state.Q, 1.0 / self.tau), rng))
 
 
@@ -380,16 +384,36 @@ MUTANTS = [
         {"EpsilonGreedy": EpsilonGreedyScheduleAtZero},
     ),
     ("ten-armed-testbed", "mean ignored", {"ten_armed_testbed": mean_ignored_testbed}),
-    ("ten-armed-testbed", "variance for sigma", {"ten_armed_testbed": variance_for_sigma_testbed}),
+    (
+        "ten-armed-testbed",
+        "variance for sigma",
+        {"ten_armed_testbed": variance_for_sigma_testbed},
+    ),
     (
         "epsilon-greedy-probabilities",
         "greedy on the first maximizer",
         {"greedy_probs": greedy_probs_first_only},
     ),
-    ("step-size-schedules", "unfrozen dataclass", {"linear_schedule": linear_schedule_mutable}),
-    ("step-size-schedules", "decay never stops", {"linear_schedule": linear_schedule_never_stops}),
-    ("step-size-schedules", "inverse off by one", {"inverse_schedule": inverse_schedule_off_by_one}),
-    ("step-size-schedules", "constant decays", {"constant_schedule": constant_schedule_decays}),
+    (
+        "step-size-schedules",
+        "unfrozen dataclass",
+        {"linear_schedule": linear_schedule_mutable},
+    ),
+    (
+        "step-size-schedules",
+        "decay never stops",
+        {"linear_schedule": linear_schedule_never_stops},
+    ),
+    (
+        "step-size-schedules",
+        "inverse off by one",
+        {"inverse_schedule": inverse_schedule_off_by_one},
+    ),
+    (
+        "step-size-schedules",
+        "constant decays",
+        {"constant_schedule": constant_schedule_decays},
+    ),
     (
         "normal-normal-conjugacy",
         "data precision subtracted",

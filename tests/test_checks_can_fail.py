@@ -304,7 +304,9 @@ def mpi_undiscounted_evaluation(
 
 # ---------------------------------------------------------------- defaults and residuals
 #: BUG (a survivor of make mutate): the default tolerance 1.00000001 for 1e-8.
-vi_default_tol_wrong = edited(ref.value_iteration, "tol: float = 1e-8,", "tol: float = 1.00000001,")
+vi_default_tol_wrong = edited(
+    ref.value_iteration, "tol: float = 1e-8,", "tol: float = 1.00000001,"
+)
 #: BUG (a survivor of make mutate): MPI records |T V + V| as its residual.
 mpi_residual_of_the_sum = edited(
     ref.modified_policy_iteration,
@@ -316,7 +318,11 @@ mpi_residual_of_the_sum = edited(
 def vi_residuals_shifted(mdp: TabularMDP, *args: Any, **kwargs: Any) -> PlanningResult:
     """BUG: the residuals recorded one sweep late (a leading 0 and the last one dropped)."""
     res = ref.value_iteration(mdp, *args, **kwargs)
-    shifted = np.concatenate([[0.0], res.residuals[:-1]]) if res.residuals.size > 1 else res.residuals
+    shifted = (
+        np.concatenate([[0.0], res.residuals[:-1]])
+        if res.residuals.size > 1
+        else res.residuals
+    )
     return PlanningResult(res.V, res.policy, res.Q, res.iterations, shifted)
 
 

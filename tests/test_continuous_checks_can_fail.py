@@ -417,13 +417,15 @@ def semi_gradient_td0_without_gamma(phi, r, discount, alpha, theta0=None):
 # ---------------------------------------------------------------- the terminal sink
 #: BUG (a survivor of make mutate): the sink's rows placed at N % A instead of N * A.
 sink_rows_misplaced = edited(
-    ref.discretize_by_interpolation, "rows.append(N * A + np.arange(A))", "rows.append(N % A + np.arange(A))"
+    ref.discretize_by_interpolation,
+    "rows.append(N * A + np.arange(A))",
+    "rows.append(N % A + np.arange(A))",
 )
 #: BUG: terminal vertices keep their reward.
 terminal_keeps_reward = edited(
     ref.discretize_by_interpolation,
-    "R[:N, a] = np.where(end, 0.0, _real(reward(X, a), f\"reward(X, {a})\", 1))",
-    "R[:N, a] = _real(reward(X, a), f\"reward(X, {a})\", 1)",
+    'R[:N, a] = np.where(end, 0.0, _real(reward(X, a), f"reward(X, {a})", 1))',
+    'R[:N, a] = _real(reward(X, a), f"reward(X, {a})", 1)',
 )
 #: BUG: a terminal successor is interpolated like any other point, not sent to the sink.
 successor_not_sunk = edited(
@@ -497,7 +499,9 @@ def projection_unweighted(Phi, V, d):
 def projection_weights_not_rooted(Phi, V, d):
     """BUG: the rows scaled by d instead of sqrt(d), so it minimizes the D^2-norm."""
     F, w = np.asarray(Phi, dtype=float), np.asarray(d, dtype=float)
-    theta = np.linalg.lstsq(F * w[:, None], np.asarray(V, dtype=float) * w, rcond=None)[0]
+    theta = np.linalg.lstsq(F * w[:, None], np.asarray(V, dtype=float) * w, rcond=None)[
+        0
+    ]
     return F @ theta
 
 
@@ -524,10 +528,26 @@ def polynomial_constant_last(s, degree):
 
 
 MUTANTS = [
-    ("discretization-cost", "int64 indices", {"discretize_by_interpolation": interpolation_int64}),
-    ("interpolation-weights", "cell off the grid", {"interpolation_weights": weights_cell_off_the_grid}),
-    ("interpolation-weights", "weights flipped", {"interpolation_weights": weights_flipped}),
-    ("interpolation-weights", "not clipped", {"interpolation_weights": weights_unclipped}),
+    (
+        "discretization-cost",
+        "int64 indices",
+        {"discretize_by_interpolation": interpolation_int64},
+    ),
+    (
+        "interpolation-weights",
+        "cell off the grid",
+        {"interpolation_weights": weights_cell_off_the_grid},
+    ),
+    (
+        "interpolation-weights",
+        "weights flipped",
+        {"interpolation_weights": weights_flipped},
+    ),
+    (
+        "interpolation-weights",
+        "not clipped",
+        {"interpolation_weights": weights_unclipped},
+    ),
     (
         "discretization-terminal-sink",
         "sink rows misplaced",
@@ -543,17 +563,41 @@ MUTANTS = [
         "terminal successors interpolated",
         {"discretize_by_interpolation": successor_not_sunk},
     ),
-    ("linear-td-lambda-loop", "lambda dropped", {"td_lambda": td_lambda_without_lambda}),
-    ("linear-td-lambda-loop", "trace not cut, gamma missing", {"td_lambda": td_lambda_trace_not_cut}),
-    ("weighted-projection", "unweighted fit", {"weighted_projection": projection_unweighted}),
+    (
+        "linear-td-lambda-loop",
+        "lambda dropped",
+        {"td_lambda": td_lambda_without_lambda},
+    ),
+    (
+        "linear-td-lambda-loop",
+        "trace not cut, gamma missing",
+        {"td_lambda": td_lambda_trace_not_cut},
+    ),
+    (
+        "weighted-projection",
+        "unweighted fit",
+        {"weighted_projection": projection_unweighted},
+    ),
     (
         "weighted-projection",
         "weights d, not sqrt(d)",
         {"weighted_projection": projection_weights_not_rooted},
     ),
-    ("weighted-projection", "norm not rooted", {"weighted_norm": weighted_norm_squared}),
-    ("polynomial-features", "no cross terms", {"polynomial_features": polynomial_powers_only}),
-    ("polynomial-features", "constant last", {"polynomial_features": polynomial_constant_last}),
+    (
+        "weighted-projection",
+        "norm not rooted",
+        {"weighted_norm": weighted_norm_squared},
+    ),
+    (
+        "polynomial-features",
+        "no cross terms",
+        {"polynomial_features": polynomial_powers_only},
+    ),
+    (
+        "polynomial-features",
+        "constant last",
+        {"polynomial_features": polynomial_constant_last},
+    ),
     (
         "lqr-fitted-vi-riccati",
         "sign of the maximizer",
@@ -731,10 +775,29 @@ MUTANTS = [
 def _sampling_with_values(value):
     """discretize_by_sampling with each sample's probability given by ``value(m)``."""
 
-    def discretize(sample_next, reward, low, high, resolution, n_actions, gamma, n_samples, rng,
-                   terminal=None):
+    def discretize(
+        sample_next,
+        reward,
+        low,
+        high,
+        resolution,
+        n_actions,
+        gamma,
+        n_samples,
+        rng,
+        terminal=None,
+    ):
         mdp = ref.discretize_by_sampling(
-            sample_next, reward, low, high, resolution, n_actions, gamma, n_samples, rng, terminal
+            sample_next,
+            reward,
+            low,
+            high,
+            resolution,
+            n_actions,
+            gamma,
+            n_samples,
+            rng,
+            terminal,
         )
         P = mdp.dense_P().copy()
         S = P.shape[0]
@@ -750,8 +813,18 @@ def sampling_probabilities_one_plus_m(*args, **kwargs):
     return _sampling_with_values(lambda m: 1.0 + m)(*args, **kwargs)
 
 
-def sampling_floor_vertex(sample_next, reward, low, high, resolution, n_actions, gamma, n_samples,
-                          rng, terminal=None):
+def sampling_floor_vertex(
+    sample_next,
+    reward,
+    low,
+    high,
+    resolution,
+    n_actions,
+    gamma,
+    n_samples,
+    rng,
+    terminal=None,
+):
     """BUG: each sample counted at the vertex below it (floor), not the nearest one."""
     import reference.continuous as rc
 
@@ -759,17 +832,45 @@ def sampling_floor_vertex(sample_next, reward, low, high, resolution, n_actions,
     rc.nearest_vertex = nearest_vertex_floor
     try:
         return ref.discretize_by_sampling(
-            sample_next, reward, low, high, resolution, n_actions, gamma, n_samples, rng, terminal
+            sample_next,
+            reward,
+            low,
+            high,
+            resolution,
+            n_actions,
+            gamma,
+            n_samples,
+            rng,
+            terminal,
         )
     finally:
         rc.nearest_vertex = original
 
 
-def sampling_terminal_keeps_reward(sample_next, reward, low, high, resolution, n_actions, gamma,
-                                   n_samples, rng, terminal=None):
+def sampling_terminal_keeps_reward(
+    sample_next,
+    reward,
+    low,
+    high,
+    resolution,
+    n_actions,
+    gamma,
+    n_samples,
+    rng,
+    terminal=None,
+):
     """BUG: terminal vertices keep their reward (R not zeroed where the episode has ended)."""
     mdp = ref.discretize_by_sampling(
-        sample_next, reward, low, high, resolution, n_actions, gamma, n_samples, rng, terminal
+        sample_next,
+        reward,
+        low,
+        high,
+        resolution,
+        n_actions,
+        gamma,
+        n_samples,
+        rng,
+        terminal,
     )
     if terminal is None:
         return mdp
@@ -795,8 +896,9 @@ def cost_int64_indices(resolution, dim, n_actions, successors=None):
     return {**out, "sparse_bytes": 16 * nnz + 8 * (S * n_actions + 1)}
 
 
-def interpolation_to_nearest_vertex(dynamics, reward, low, high, resolution, n_actions, gamma,
-                                    terminal=None):
+def interpolation_to_nearest_vertex(
+    dynamics, reward, low, high, resolution, n_actions, gamma, terminal=None
+):
     """BUG: the successor put on its nearest vertex (one nonzero per row, not 2^d)."""
     return discretize_to_nearest_vertex(
         dynamics, reward, low, high, resolution, n_actions, gamma, terminal
@@ -812,7 +914,9 @@ def transitions_actions_shifted(states, actions):
 def transitions_across_trajectories(states, actions):
     """BUG: the trajectories concatenated first, so pairs cross from one into the next."""
     S = np.concatenate([np.asarray(s, dtype=float) for s in states])
-    A = np.concatenate([np.asarray(a, dtype=float).reshape(len(a), -1) for a in actions])
+    A = np.concatenate(
+        [np.asarray(a, dtype=float).reshape(len(a), -1) for a in actions]
+    )
     n = A.shape[0]
     return S[:n], A, S[1 : n + 1]
 
@@ -828,18 +932,24 @@ def sample_model_sigma_as_factor(A, B, Sigma, s, a, k, rng):
     s, a = np.asarray(s, dtype=float), np.asarray(a, dtype=float)
     a = a[:, None] if a.ndim == 1 else a
     z = rng.normal(size=(s.shape[0], int(k), np.shape(A)[0]))
-    return (s @ np.asarray(A).T + a @ np.asarray(B).T)[:, None, :] + z @ np.asarray(Sigma).T
+    return (s @ np.asarray(A).T + a @ np.asarray(B).T)[:, None, :] + z @ np.asarray(
+        Sigma
+    ).T
 
 
 def sample_model_without_actions(A, B, Sigma, s, a, k, rng):
     """BUG: the mean A s, the action's term B a dropped."""
-    return ref.sample_linear_model(A, np.zeros_like(np.asarray(B, dtype=float)), Sigma, s, a, k, rng)
+    return ref.sample_linear_model(
+        A, np.zeros_like(np.asarray(B, dtype=float)), Sigma, s, a, k, rng
+    )
 
 
 def rbf_inverted_exponent(s, centers, width):
     """BUG: np.exp(-0.5 / (z**2).sum(...)), the squared distance inverted."""
     x, C = np.asarray(s, dtype=float), np.asarray(centers, dtype=float)
-    z = (x[:, None, :] - C[None]) / np.broadcast_to(np.asarray(width, dtype=float), (x.shape[1],))
+    z = (x[:, None, :] - C[None]) / np.broadcast_to(
+        np.asarray(width, dtype=float), (x.shape[1],)
+    )
     with np.errstate(divide="ignore"):
         return np.exp(-0.5 / (z**2).sum(axis=2))
 
@@ -896,8 +1006,16 @@ MUTANTS += [
         "terminal keeps reward",
         {"discretize_by_sampling": sampling_terminal_keeps_reward},
     ),
-    ("discretization-cost", "S // A", {"discretization_cost": cost_states_over_actions}),
-    ("discretization-cost", "int64 indices", {"discretization_cost": cost_int64_indices}),
+    (
+        "discretization-cost",
+        "S // A",
+        {"discretization_cost": cost_states_over_actions},
+    ),
+    (
+        "discretization-cost",
+        "int64 indices",
+        {"discretization_cost": cost_int64_indices},
+    ),
     (
         "discretization-cost",
         "interpolation to the nearest vertex",
@@ -913,7 +1031,11 @@ MUTANTS += [
         "pairs across trajectories",
         {"transitions_from_trajectories": transitions_across_trajectories},
     ),
-    ("feature-model-least-squares", "ridge", {"fit_feature_model": feature_model_ridge}),
+    (
+        "feature-model-least-squares",
+        "ridge",
+        {"fit_feature_model": feature_model_ridge},
+    ),
     (
         "sample-linear-model-moments",
         "Sigma as its square root",

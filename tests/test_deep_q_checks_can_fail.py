@@ -223,7 +223,9 @@ class SumTreeStrataOffByOne(ref.SumTree):
     never drawn and the last twice."""
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
-        u = (np.arange(batch_size) + 1 + rng.random(batch_size)) * (self.total / batch_size)
+        u = (np.arange(batch_size) + 1 + rng.random(batch_size)) * (
+            self.total / batch_size
+        )
         return self.find(np.minimum(u, self.total))
 
 

@@ -19,7 +19,9 @@ from reference import TreeGame
 
 def _mdp(S: int = 3, A: int = 2) -> ref.TabularMDP:
     rng = np.random.default_rng(0)
-    return ref.TabularMDP(rng.dirichlet(np.ones(S), size=(S, A)), rng.normal(size=(S, A)), 0.9)
+    return ref.TabularMDP(
+        rng.dirichlet(np.ones(S), size=(S, A)), rng.normal(size=(S, A)), 0.9
+    )
 
 
 # ---------------------------------------------------------------- policies
@@ -44,7 +46,9 @@ def test_a_deterministic_policy_names_its_first_bad_action(s: int, a: int) -> No
     """Kills `(arr < 0) & (arr >= A)`, `bad[1]` and the message's `A + 1`."""
     policy = np.zeros(3, dtype=int)
     policy[s] = a
-    with pytest.raises(ValueError, match=rf"policy\[{s}\] = {a} is not an action in 0\.\.1$"):
+    with pytest.raises(
+        ValueError, match=rf"policy\[{s}\] = {a} is not an action in 0\.\.1$"
+    ):
         ref.policy_matrix(_mdp(), policy)
 
 
@@ -92,7 +96,9 @@ def test_ucb_scores_refuse_a_negative_exploration_constant() -> None:
     """Kills `c >= -1` for `c >= 0`."""
     with pytest.raises(ValueError):
         ref.ucb_scores(np.array([0.5, 0.5]), np.array([1, 1]), 3, c=-0.5)
-    assert np.all(np.isfinite(ref.ucb_scores(np.array([0.5, 0.5]), np.array([1, 1]), 3, c=0.0)))
+    assert np.all(
+        np.isfinite(ref.ucb_scores(np.array([0.5, 0.5]), np.array([1, 1]), 3, c=0.0))
+    )
 
 
 # ---------------------------------------------------------------- discounts and trajectories
@@ -173,7 +179,9 @@ def test_step_sizes_must_be_positive() -> None:
     """Kills `0 <= a` for `0 < a` in the loops' step-size check: alpha = 0 learns nothing."""
     env = ref.envs.random_walk(5)
     with pytest.raises(ValueError, match=r"alpha\(0\) = 0\.0 is not in \(0, 1\]"):
-        ref.td0_prediction(env, np.zeros(7, dtype=int), 1, np.random.default_rng(0), alpha=0.0)
+        ref.td0_prediction(
+            env, np.zeros(7, dtype=int), 1, np.random.default_rng(0), alpha=0.0
+        )
 
 
 # ---------------------------------------------------------------- search

@@ -279,7 +279,9 @@ def double_q_roles_swapped(
     q_tm1: Any, a_tm1: Any, r_t: Any, discount_t: Any, q_t_value: Any, q_t_selector: Any
 ) -> np.ndarray:
     """BUG: the evaluating table selects and the selecting table evaluates."""
-    return ref.double_q_learning_td_error(q_tm1, a_tm1, r_t, discount_t, q_t_selector, q_t_value)
+    return ref.double_q_learning_td_error(
+        q_tm1, a_tm1, r_t, discount_t, q_t_selector, q_t_value
+    )
 
 
 def double_q_ties_to_the_highest(
@@ -289,8 +291,12 @@ def double_q_ties_to_the_highest(
     sel = np.asarray(q_t_selector, dtype=float)
     A = sel.shape[-1]
     best = A - 1 - np.argmax(sel[..., ::-1], axis=-1)
-    value = np.take_along_axis(np.asarray(q_t_value, dtype=float), best[..., None], axis=-1)[..., 0]
-    q0 = np.take_along_axis(np.asarray(q_tm1, dtype=float), np.asarray(a_tm1)[..., None], axis=-1)
+    value = np.take_along_axis(
+        np.asarray(q_t_value, dtype=float), best[..., None], axis=-1
+    )[..., 0]
+    q0 = np.take_along_axis(
+        np.asarray(q_tm1, dtype=float), np.asarray(a_tm1)[..., None], axis=-1
+    )
     return np.asarray(r_t) + np.asarray(discount_t) * value - q0[..., 0]
 
 
@@ -301,13 +307,17 @@ def expected_sarsa_error_negated(
     return -ref.expected_sarsa_td_error(q_tm1, a_tm1, r_t, discount_t, q_t, probs_t)
 
 
-def expected_target_greedy(r_t: Any, discount_t: Any, q_t: Any, probs_t: Any) -> np.ndarray:
+def expected_target_greedy(
+    r_t: Any, discount_t: Any, q_t: Any, probs_t: Any
+) -> np.ndarray:
     """BUG: the Expected SARSA target with the greedy policy (Q-learning's max), whatever
     the behaviour's epsilon."""
     return np.asarray(r_t) + np.asarray(discount_t) * np.max(np.asarray(q_t), axis=-1)
 
 
-def expected_target_uniform(r_t: Any, discount_t: Any, q_t: Any, probs_t: Any) -> np.ndarray:
+def expected_target_uniform(
+    r_t: Any, discount_t: Any, q_t: Any, probs_t: Any
+) -> np.ndarray:
     """BUG: the plain average of Q(S', .), as if epsilon were 1."""
     return np.asarray(r_t) + np.asarray(discount_t) * np.mean(np.asarray(q_t), axis=-1)
 
@@ -330,7 +340,9 @@ def returns_through_the_end(r_t: Any, discount_t: Any, v_T: float = 0.0) -> np.n
     return ref.discounted_returns(r_t, np.where(d == 0.0, 1.0, d), v_T)
 
 
-def n_step_td_window_one_short(env: Any, policy: Any, n: int, *args: Any, **kw: Any) -> Any:
+def n_step_td_window_one_short(
+    env: Any, policy: Any, n: int, *args: Any, **kw: Any
+) -> Any:
     """BUG: the window holds n - 1 rewards (an off-by-one in tau = t - n + 1)."""
     return ref.n_step_td_prediction(env, policy, max(n - 1, 1), *args, **kw)
 
@@ -408,7 +420,11 @@ MUTANTS = [
         "Expected SARSA TD error negated",
         {"expected_sarsa_td_error": expected_sarsa_error_negated},
     ),
-    ("n-step-td-loop", "undiscounted returns", {"n_step_td_prediction": n_step_td_undiscounted}),
+    (
+        "n-step-td-loop",
+        "undiscounted returns",
+        {"n_step_td_prediction": n_step_td_undiscounted},
+    ),
     (
         "n-step-td-loop",
         "bootstraps from the terminal state",
@@ -419,13 +435,21 @@ MUTANTS = [
         "window one reward short",
         {"n_step_td_prediction": n_step_td_window_one_short},
     ),
-    ("n-step-sarsa-loop", "undiscounted returns", {"n_step_sarsa": n_step_sarsa_undiscounted}),
+    (
+        "n-step-sarsa-loop",
+        "undiscounted returns",
+        {"n_step_sarsa": n_step_sarsa_undiscounted},
+    ),
     (
         "n-step-sarsa-loop",
         "bootstraps from the terminal state",
         {"n_step_sarsa": n_step_sarsa_through_the_end},
     ),
-    ("n-step-sarsa-loop", "window one reward short", {"n_step_sarsa": n_step_sarsa_window_one_short}),
+    (
+        "n-step-sarsa-loop",
+        "window one reward short",
+        {"n_step_sarsa": n_step_sarsa_window_one_short},
+    ),
     (
         "eligibility-traces-closed-form",
         "replacing traces accumulate",

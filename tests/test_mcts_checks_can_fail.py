@@ -14,7 +14,11 @@ import pytest
 from mutant_harness import assert_caught, theorems_of
 
 MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
-    ("negamax-is-exact", "strict tolerance", {"optimal_actions": mm.optimal_actions_strict}),
+    (
+        "negamax-is-exact",
+        "strict tolerance",
+        {"optimal_actions": mm.optimal_actions_strict},
+    ),
     (
         "best-action-breaks-ties-at-random",
         "always the first tie",
@@ -25,9 +29,21 @@ MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
         "value rule counts unvisited children",
         {"best_action": mm.best_action_value_ignores_unvisited},
     ),
-    ("mcts-backup-is-mean", "advance resets the subtree", {"advance": mm.advance_fresh}),
-    ("mcts-backup-is-mean", "advance to another move", {"advance": mm.advance_wrong_child}),
-    ("mcts-backup-is-mean", "a reused root is dropped", {"uct_search": mm.uct_reuse_resets}),
+    (
+        "mcts-backup-is-mean",
+        "advance resets the subtree",
+        {"advance": mm.advance_fresh},
+    ),
+    (
+        "mcts-backup-is-mean",
+        "advance to another move",
+        {"advance": mm.advance_wrong_child},
+    ),
+    (
+        "mcts-backup-is-mean",
+        "a reused root is dropped",
+        {"uct_search": mm.uct_reuse_resets},
+    ),
     (
         "mcts-backup-is-mean",
         "same sign for both players",

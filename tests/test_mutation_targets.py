@@ -159,12 +159,8 @@ def test_the_theorem_command_passes_on_the_reference_and_records_what_it_calls(
     assert done.stdout.startswith("SURVIVED 3 theorems")
     first_lines = json.loads(reached.read_text())
     source = (ROOT / "reference" / "games.py").read_text().splitlines()
-    assert any(
-        source[n - 1].startswith("def nim_sum(") for n in first_lines
-    )
-    assert not any(
-        source[n - 1].startswith("    def render(") for n in first_lines
-    )
+    assert any(source[n - 1].startswith("def nim_sum(") for n in first_lines)
+    assert not any(source[n - 1].startswith("    def render(") for n in first_lines)
 
 
 def test_input_check_lines_are_the_refusals_only() -> None:
@@ -198,7 +194,12 @@ def test_check_plus_tests_counts_what_each_suite_killed() -> None:
     theorems = driver.SessionResult(
         "theorems",
         "reference/x.py",
-        [mutant("killed", 0), mutant("killed", 1), mutant("survived", 2), mutant("survived", 3)],
+        [
+            mutant("killed", 0),
+            mutant("killed", 1),
+            mutant("survived", 2),
+            mutant("survived", 3),
+        ],
     )
     tests = driver.SessionResult(
         "tests",

@@ -383,7 +383,8 @@ WRONG: dict[str, Callable[..., Any]] = {
     # the nonzeros of an (S, A) model counted per state instead of per (state, action)
     "discretization_cost": lambda resolution, dim, n_actions, successors=None: {
         **ref.discretization_cost(resolution, dim, n_actions, successors),
-        "nonzeros": int(resolution) ** int(dim) * (2 ** int(dim) if successors is None else successors),
+        "nonzeros": int(resolution) ** int(dim)
+        * (2 ** int(dim) if successors is None else successors),
     },
     "dqn_targets": dqn_targets_bootstrap_terminal,
     "double_dqn_targets": double_dqn_target_selects,

@@ -242,14 +242,22 @@ def check_step_size_schedules(ex: dict[str, Any], impl: Any) -> None:
         values = [float(schedule(t)) for t in times]
         for t, v in zip(times, values, strict=True):
             if not math.isclose(v, formula(t), rel_tol=1e-12, abs_tol=1e-15):
-                raise TheoremViolation(f"{name}({t}) = {v!r}, but the formula gives {formula(t)!r}")
+                raise TheoremViolation(
+                    f"{name}({t}) = {v!r}, but the formula gives {formula(t)!r}"
+                )
     lo, hi = min(a, b), max(a, b)
     linear = schedules[f"linear_schedule({a!r}, {b!r}, {n})"][0]
     if not all(lo - 1e-15 <= float(linear(t)) <= hi + 1e-15 for t in times):
-        raise TheoremViolation(f"linear_schedule({a!r}, {b!r}, {n}) leaves [{lo}, {hi}]")
+        raise TheoremViolation(
+            f"linear_schedule({a!r}, {b!r}, {n}) leaves [{lo}, {hi}]"
+        )
     inverse = schedules[f"inverse_schedule({c!r}, {k0!r})"][0]
-    if any(float(inverse(t1)) < float(inverse(t2)) for t1, t2 in itertools.pairwise(times)):
-        raise TheoremViolation(f"inverse_schedule({c!r}, {k0!r}) increases somewhere in {times}")
+    if any(
+        float(inverse(t1)) < float(inverse(t2)) for t1, t2 in itertools.pairwise(times)
+    ):
+        raise TheoremViolation(
+            f"inverse_schedule({c!r}, {k0!r}) increases somewhere in {times}"
+        )
     rm = call(impl, "inverse_schedule", 1.0, 1.0)
     if any(float(rm(t)) != 1.0 / (t + 1) for t in times):
         raise TheoremViolation("inverse_schedule(1, 1) is not 1/(t + 1)")
@@ -275,7 +283,9 @@ def _robbins_monro_sums() -> tuple[Any, Any]:
 def _strategy_examples(draw: Any) -> dict[str, Any]:
     k = draw(st.integers(1, 6))
     if draw(st.booleans()):  # small integers: ties between maximizers
-        q = np.array(draw(st.lists(st.integers(-2, 2), min_size=k, max_size=k)), dtype=float)
+        q = np.array(
+            draw(st.lists(st.integers(-2, 2), min_size=k, max_size=k)), dtype=float
+        )
     else:
         q = np.array(draw(st.lists(st.floats(-3, 3), min_size=k, max_size=k)))
     return {
@@ -295,7 +305,9 @@ def _chooses_with(
     a = np.asarray(actions)
     k = probs.size
     if a.shape != (M,) or np.any((a < 0) | (a >= k)):
-        raise TheoremViolation(f"{name}.select returned shape {a.shape} or actions outside 0..{k - 1}")
+        raise TheoremViolation(
+            f"{name}.select returned shape {a.shape} or actions outside 0..{k - 1}"
+        )
     freq = np.bincount(a.astype(np.int64), minlength=k) / M
     radius = math.sqrt(math.log(2 * k / DELTA) / (2 * M))
     worst = int(np.argmax(np.abs(freq - probs)))
@@ -323,7 +335,9 @@ probability at most $10^{-9}$ for each (Hoeffding with a union bound over the ar
     strategy=_strategy_examples(),
     chapter="bandits",
 )
-def check_strategies_choose_by_their_probabilities(ex: dict[str, Any], impl: Any) -> None:
+def check_strategies_choose_by_their_probabilities(
+    ex: dict[str, Any], impl: Any
+) -> None:
     q, eps, t, tau = ex["q"], ex["epsilon"], ex["t"], ex["tau"]
     k, M = q.size, 4000
     state = ref.BanditState(np.tile(q, (M, 1)), np.ones((M, k)), np.tile(q, (M, 1)))
@@ -376,7 +390,9 @@ def check_ten_armed_testbed(ex: dict[str, Any], impl: Any) -> None:
     bandit = call(impl, "ten_armed_testbed", runs, rng, k=k, mean=mean, sigma=sigma)
     q = np.asarray(bandit.means, dtype=float)
     if q.shape != (runs, k):
-        raise TheoremViolation(f"ten_armed_testbed({runs}, rng, k={k}) has means of shape {q.shape}")
+        raise TheoremViolation(
+            f"ten_armed_testbed({runs}, rng, k={k}) has means of shape {q.shape}"
+        )
     p = scipy.stats.kstest((q - mean).ravel(), "norm").pvalue
     if p < DELTA:
         raise TheoremViolation(

@@ -798,7 +798,9 @@ def check_interpolation_weights(ex: dict[str, Any], impl: Any) -> None:
         inside = np.all((X[idx[i]].min(axis=0) - 1e-12 * scale <= clipped[i])
                         & (clipped[i] <= X[idx[i]].max(axis=0) + 1e-12 * scale))  # fmt: skip
         if not inside or np.any(h <= 0):
-            raise TheoremViolation(f"the cell {fmt(X[idx[i]])} does not contain s = {fmt(clipped[i])}")
+            raise TheoremViolation(
+                f"the cell {fmt(X[idx[i]])} does not contain s = {fmt(clipped[i])}"
+            )
 
 
 # ---------------------------------------------------------------------------- averagers
@@ -1605,7 +1607,14 @@ def check_linear_td_lambda_loop(ex: dict[str, Any], impl: Any) -> None:
     traj, ends = ex["trajectory"], ex["ends"]
     discount = np.where(ends, 0.0, g)
     out = call(
-        impl, "td_lambda", Phi[traj], r[traj[:-1]], discount, ex["alpha"], lam, theta.copy()
+        impl,
+        "td_lambda",
+        Phi[traj],
+        r[traj[:-1]],
+        discount,
+        ex["alpha"],
+        lam,
+        theta.copy(),
     )
     _check_linear_td_rows(ex, out, lam, "td_lambda")
 
@@ -1653,7 +1662,9 @@ def check_weighted_projection(ex: dict[str, Any], impl: Any) -> None:
         got = float(call(impl, "weighted_norm", x.copy(), d.copy()))
         want = math.sqrt(math.fsum(d * x**2))
         if not math.isclose(got, want, rel_tol=1e-12, abs_tol=1e-300):
-            raise TheoremViolation(f"weighted_norm({fmt(x)}, d = {fmt(d)}) = {got!r}, not {want!r}")
+            raise TheoremViolation(
+                f"weighted_norm({fmt(x)}, d = {fmt(d)}) = {got!r}, not {want!r}"
+            )
 
     def project(x: np.ndarray) -> np.ndarray:
         return vector(call(impl, "weighted_projection", Phi.copy(), x.copy(), d.copy()), S,
@@ -1671,9 +1682,13 @@ def check_weighted_projection(ex: dict[str, Any], impl: Any) -> None:
     # Pi V lies in the span of Phi: its own least-squares residual in the plain norm is 0
     coef = scipy.linalg.lstsq(Phi, PV)[0]
     if _sup(Phi @ coef - PV) > 1e-8 * (1.0 + _sup(PV)) * S:
-        raise TheoremViolation(f"Pi V = {fmt(PV)} is not in the span of Phi = {fmt(Phi)}")
+        raise TheoremViolation(
+            f"Pi V = {fmt(PV)} is not in the span of Phi = {fmt(Phi)}"
+        )
     if _sup(project(PV) - PV) > 1e-8 * (1.0 + _sup(V)) * S:
-        raise TheoremViolation(f"Pi is not idempotent: Pi Pi V = {fmt(project(PV))}, Pi V = {fmt(PV)}")
+        raise TheoremViolation(
+            f"Pi is not idempotent: Pi Pi V = {fmt(project(PV))}, Pi V = {fmt(PV)}"
+        )
     lin = project(a * V + W) - (a * PV + PW)
     if _sup(lin) > 1e-8 * (1.0 + abs(a) * _sup(V) + _sup(W)) * S:
         raise TheoremViolation(
@@ -1720,15 +1735,23 @@ def check_polynomial_features(ex: dict[str, Any], impl: Any) -> None:
                  f"polynomial_features(s, {k})")  # fmt: skip
     exponents = [c for c in itertools.product(range(k + 1), repeat=d) if sum(c) <= k]
     # evaluated at a generic point too, where distinct monomials differ
-    probe = np.vstack([x, np.linspace(0.3, 0.9, d)[None, :] ** np.arange(1, d + 1)[None, :]])
+    probe = np.vstack(
+        [x, np.linspace(0.3, 0.9, d)[None, :] ** np.arange(1, d + 1)[None, :]]
+    )
     cols = matrix(call(impl, "polynomial_features", probe, k), (n + 1, count),
                   f"polynomial_features(s, {k})")  # fmt: skip
     if not np.allclose(got[:, 0], 1.0, rtol=0, atol=1e-15):
-        raise TheoremViolation(f"the first column of polynomial_features(s, {k}) is {fmt(got[:, 0])}, not 1")
+        raise TheoremViolation(
+            f"the first column of polynomial_features(s, {k}) is {fmt(got[:, 0])}, not 1"
+        )
     unmatched = list(range(count))
     for c in exponents:
         want = np.prod(probe ** np.array(c)[None, :], axis=1)
-        hit = [j for j in unmatched if np.allclose(cols[:, j], want, rtol=1e-12, atol=1e-15)]
+        hit = [
+            j
+            for j in unmatched
+            if np.allclose(cols[:, j], want, rtol=1e-12, atol=1e-15)
+        ]
         if not hit:
             raise TheoremViolation(
                 f"polynomial_features(s, {k}) has no column for the monomial with exponents {c} "
@@ -1805,7 +1828,9 @@ def check_discretize_by_sampling(ex: dict[str, Any], impl: Any) -> None:
     has_end = thr is not None
     seen: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
-    def sample_next(Xs: np.ndarray, a: int, k: int, rng: np.random.Generator) -> np.ndarray:
+    def sample_next(
+        Xs: np.ndarray, a: int, k: int, rng: np.random.Generator
+    ) -> np.ndarray:
         Xs = np.asarray(Xs, dtype=float)
         Y = ex["c"][a][None, :k, None] * Xs[:, None, :] + ex["b"][a][None, :k]
         if noise:
@@ -1852,7 +1877,11 @@ def check_discretize_by_sampling(ex: dict[str, Any], impl: Any) -> None:
         near = np.argmin(((clipped[:, None, :] - X[None]) ** 2).sum(axis=2), axis=1)
         near = near.reshape(Y.shape[:2])
         if has_end:
-            near = np.where(terminal(Y.reshape(-1, d)).reshape(Y.shape[:2]) | end[row, None], N, near)
+            near = np.where(
+                terminal(Y.reshape(-1, d)).reshape(Y.shape[:2]) | end[row, None],
+                N,
+                near,
+            )
         if Xs.shape[0] != N or sorted(row.tolist()) != list(range(N)):
             raise TheoremViolation(
                 f"the simulator was called for action {a} at {Xs.shape[0]} states, not at the {N} vertices"
@@ -1957,18 +1986,25 @@ def check_discretization_cost(ex: dict[str, Any], impl: Any) -> None:
     def reward(X: np.ndarray, a: int) -> np.ndarray:
         return np.asarray(X, dtype=float) @ w[a]
 
-    mdp = call(impl, "discretize_by_interpolation", dynamics, reward, low, high, k, A, 0.9)
+    mdp = call(
+        impl, "discretize_by_interpolation", dynamics, reward, low, high, k, A, 0.9
+    )
     P = mdp.P_matrix
     stored = int(P.nnz) if hasattr(P, "nnz") else int(np.count_nonzero(P))
     nonzero = int(np.count_nonzero(np.asarray(mdp.dense_P())))
     cost = call(impl, "discretization_cost", k, d, A)
-    if tuple(P.shape) != (cost["states"] * A, cost["states"]) or nonzero != cost["nonzeros"]:
+    if (
+        tuple(P.shape) != (cost["states"] * A, cost["states"])
+        or nonzero != cost["nonzeros"]
+    ):
         raise TheoremViolation(
             f"discretize_by_interpolation on {k}^{d} vertices with {A} actions built a model of shape "
             f"{tuple(P.shape)} with {nonzero} nonzero probabilities, but discretization_cost says "
             f"{cost['states']} states and {cost['nonzeros']} nonzeros"
         )
-    if hasattr(P, "indices"):  # a sparse model: CSR with int32 indices, as the cost counts them
+    if hasattr(
+        P, "indices"
+    ):  # a sparse model: CSR with int32 indices, as the cost counts them
         if P.indices.dtype != np.int32 or P.indptr.dtype != np.int32:
             raise TheoremViolation(
                 f"the CSR model of {cost['states'] * A} rows has {P.indices.dtype} indices and "
@@ -2016,7 +2052,14 @@ so the discretized MDP's values are those of an episodic problem.
     chapter="continuous-state",
 )
 def check_discretization_terminal_sink(ex: dict[str, Any], impl: Any) -> None:
-    k, d, A, u, w, cut = ex["resolution"], ex["dim"], ex["n_actions"], ex["u"], ex["w"], ex["cut"]
+    k, d, A, u, w, cut = (
+        ex["resolution"],
+        ex["dim"],
+        ex["n_actions"],
+        ex["u"],
+        ex["w"],
+        ex["cut"],
+    )
     low, high = -np.ones(d), np.ones(d)
     X = _grid(low, high, np.full(d, k))
     N = X.shape[0]
@@ -2063,8 +2106,14 @@ def check_discretization_terminal_sink(ex: dict[str, Any], impl: Any) -> None:
                 want_r = 0.0 if s == N or end[s] else float(X[s] @ w[a] + 1.0)
             else:
                 want_p, want_r = weights, float(X[s] @ w[a] + 1.0)
-            where = "the sink" if s == N else ("terminal vertex" if end[s] else "vertex") + f" {s}"
-            if _sup(P[s, a] - want_p) > 1e-9 or abs(R[s, a] - want_r) > 1e-9 * (1.0 + abs(want_r)):
+            where = (
+                "the sink"
+                if s == N
+                else ("terminal vertex" if end[s] else "vertex") + f" {s}"
+            )
+            if _sup(P[s, a] - want_p) > 1e-9 or abs(R[s, a] - want_r) > 1e-9 * (
+                1.0 + abs(want_r)
+            ):
                 raise TheoremViolation(
                     f"{where} under action {a}: P = {fmt(P[s, a])} and R = {R[s, a]!r}, but it should "
                     f"be P = {fmt(want_p)}, R = {want_r!r} (sink = state {N}; successors terminal: "
@@ -2153,7 +2202,11 @@ def check_feature_model(ex: dict[str, Any], impl: Any) -> None:
         raise TheoremViolation(
             f"transitions_from_trajectories returned {out!r}, not (s_t, a_t, s_tp1)"
         ) from exc
-    for what, arr, want in (("s_t", got[0], s_t), ("a_t", got[1], a_t), ("s_tp1", got[2], s_tp1)):
+    for what, arr, want in (
+        ("s_t", got[0], s_t),
+        ("a_t", got[1], a_t),
+        ("s_tp1", got[2], s_tp1),
+    ):
         arr = matrix(arr, want.shape, what)
         if not np.array_equal(arr, want):
             t = int(np.flatnonzero(np.any(arr != want, axis=1))[0])
@@ -2163,7 +2216,9 @@ def check_feature_model(ex: dict[str, Any], impl: Any) -> None:
                 f"{fmt(want[t])}"
             )
     X = _model_features(s_t, a_t, M)
-    W_hat = matrix(call(impl, "fit_feature_model", X.copy(), s_tp1.copy()), (p, d), "W_hat")
+    W_hat = matrix(
+        call(impl, "fit_feature_model", X.copy(), s_tp1.copy()), (p, d), "W_hat"
+    )
     # Rounding: a backward-stable least-squares solve is exact for X + E, ||E|| <= c n p u ||X||
     # (Higham 2002, chapter 20), so X^T (Y - X W_hat) is at most about 2 c n p u ||X||
     # (||X|| ||W_hat|| + ||Y||); with c = 10, n <= 24, p <= 4 that is below 5e-13 of the
@@ -2254,7 +2309,9 @@ def check_sample_linear_model(ex: dict[str, Any], impl: Any) -> None:
     Y = array(out, (n, k, d), "sample_linear_model(...)")
     mean = s @ A.T + a @ B.T
     L = np.linalg.cholesky(Sigma)
-    Z = scipy.linalg.solve_triangular(L, (Y - mean[:, None, :]).reshape(-1, d).T, lower=True).T
+    Z = scipy.linalg.solve_triangular(
+        L, (Y - mean[:, None, :]).reshape(-1, d).T, lower=True
+    ).T
     # Error budget: at most 1 + 9 statistics (d <= 3), each rejected at 1e-8 per tail, so a
     # correct sampler fails an example with probability at most 2e-7 (union bound) <= 1e-6.
     zbar = Z.reshape(n, k, d).mean(axis=1)
@@ -2274,7 +2331,9 @@ def check_sample_linear_model(ex: dict[str, Any], impl: Any) -> None:
         t = float(np.sum((Z @ u) ** 2))
         lo, hi = float(stats.chi2.cdf(t, dof)), float(stats.chi2.sf(t, dof))
         if min(lo, hi) < MOMENT_SIGNIFICANCE:
-            emp = np.cov((Y - mean[:, None, :]).reshape(-1, d).T, bias=True).reshape(d, d)
+            emp = np.cov((Y - mean[:, None, :]).reshape(-1, d).T, bias=True).reshape(
+                d, d
+            )
             raise TheoremViolation(
                 f"the noise of the samples has the wrong covariance: along the whitened direction "
                 f"{fmt(u)} the sum of squares is {t:.5g}, implausible for chi^2({dof}) (tails {lo:.2g}, "
@@ -2290,7 +2349,9 @@ def _rbf_problem(draw: Any) -> dict[str, Any]:
     n_c = draw(st.integers(1, 6))
     centers = rng.uniform(-2, 2, size=(n_c, d))
     n = draw(st.integers(1, 8))
-    states = np.vstack([rng.uniform(-2, 2, size=(n, d)), centers[: draw(st.integers(0, n_c))]])
+    states = np.vstack(
+        [rng.uniform(-2, 2, size=(n, d)), centers[: draw(st.integers(0, n_c))]]
+    )
     width = rng.uniform(0.3, 3, size=d)
     return {
         "states": states,
@@ -2321,7 +2382,9 @@ def check_rbf_features(ex: dict[str, Any], impl: Any) -> None:
     sig = np.broadcast_to(np.asarray(width, dtype=float), (S.shape[1],))
     D = distance.cdist(S / sig, C / sig, "sqeuclidean")
     want = np.exp(-0.5 * D)
-    phi = matrix(call(impl, "rbf_features", S.copy(), C.copy(), width), (n, m), "rbf_features")
+    phi = matrix(
+        call(impl, "rbf_features", S.copy(), C.copy(), width), (n, m), "rbf_features"
+    )
     # Rounding: D errs by a few u (1 + D) (the scaled coordinates), so exp(-D/2) by a
     # relative (1 + D) few u; 1e-12 (1 + D) is some 50 times that.
     err = np.abs(phi - want) / np.maximum(want, 1e-300)
@@ -2333,8 +2396,12 @@ def check_rbf_features(ex: dict[str, Any], impl: Any) -> None:
         )
     at_center = np.isclose(D, 0.0, atol=0.0)
     if np.any(phi[at_center] != 1.0) and _sup(phi[at_center] - 1.0) > 1e-15:
-        raise TheoremViolation(f"rbf_features is not 1 at its centers: {fmt(phi[at_center])}")
-    back = matrix(call(impl, "rbf_features", C.copy(), S.copy(), width), (m, n), "rbf_features")
+        raise TheoremViolation(
+            f"rbf_features is not 1 at its centers: {fmt(phi[at_center])}"
+        )
+    back = matrix(
+        call(impl, "rbf_features", C.copy(), S.copy(), width), (m, n), "rbf_features"
+    )
     if _sup(back.T - phi) > 1e-12:
         raise TheoremViolation(
             f"rbf_features is not symmetric: phi_c(s) = {fmt(phi)}, but phi_s(c) = {fmt(back.T)}"
@@ -2374,8 +2441,8 @@ step $t$, each weight $\theta_t(s)$ of a visited state is the sample average of 
 observed at $s$ so far (and an unvisited state keeps $\theta_0(s)$). The oracle replays each
 step from the implementation's previous weights.
 """,
-    source="Sutton & Barto (2018), section 9.3, equation (9.7) and the box \"Gradient Monte Carlo "
-    "Algorithm for Estimating v_pi\"; section 2.4 (incremental sample averages)",
+    source='Sutton & Barto (2018), section 9.3, equation (9.7) and the box "Gradient Monte Carlo '
+    'Algorithm for Estimating v_pi"; section 2.4 (incremental sample averages)',
     uses=("gradient_monte_carlo",),
     strategy=_gmc_problem(),
     chapter="linear-fa",
@@ -2390,9 +2457,17 @@ def check_gradient_monte_carlo(ex: dict[str, Any], impl: Any) -> None:
     start = np.zeros(p) if theta0 is None else theta0
     for t in range(T + 1):
         prev = start if t == 0 else thetas[t - 1]
-        th = prev if t == 0 else prev + steps[t - 1] * (G[t - 1] - prev @ F[t - 1]) * F[t - 1]
+        th = (
+            prev
+            if t == 0
+            else prev + steps[t - 1] * (G[t - 1] - prev @ F[t - 1]) * F[t - 1]
+        )
         # one update's rounding: p-term dot product and an axpy, below 10 p u of this scale
-        tol = 1e-12 * (1.0 + _sup(G) + _sup(F) * float(np.abs(prev).sum())) * (1.0 + _sup(F))
+        tol = (
+            1e-12
+            * (1.0 + _sup(G) + _sup(F) * float(np.abs(prev).sum()))
+            * (1.0 + _sup(F))
+        )
         if _sup(thetas[t] - th) > tol:
             raise TheoremViolation(
                 f"gradient Monte Carlo's theta after {t} steps is {fmt(thetas[t])}, but the SGD step "

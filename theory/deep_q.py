@@ -685,13 +685,18 @@ def _check_stratified_sample(tree: Any, p: np.ndarray, B: int, seed: int) -> Non
         return
     got = np.asarray(tree.sample(B, np.random.default_rng(seed)))
     if got.shape != (B,) or not np.issubdtype(got.dtype, np.integer):
-        raise TheoremViolation(f"SumTree.sample({B}, rng) returned {got!r}, not {B} indices")
+        raise TheoremViolation(
+            f"SumTree.sample({B}, rng) returned {got!r}, not {B} indices"
+        )
     cum = np.concatenate([[0.0], np.cumsum(p)])
     slack = 1e-12 * total  # the tree's sums and the strata's bounds, each rounded
     for k, i in enumerate(got.tolist()):
         lo, hi = k * total / B, (k + 1) * total / B
         if not (
-            0 <= i < p.size and p[i] > 0 and cum[i] <= hi + slack and cum[i + 1] >= lo - slack
+            0 <= i < p.size
+            and p[i] > 0
+            and cum[i] <= hi + slack
+            and cum[i + 1] >= lo - slack
         ):
             raise TheoremViolation(
                 f"SumTree.sample({B}, rng) drew index {i} for stratum {k} = [{lo:.6g}, {hi:.6g}] of the "

@@ -317,7 +317,9 @@ def _visits(draw: Any) -> dict[str, Any]:
     shape = (S,) if A is None else (S, A)
     T = draw(st.integers(1, 10))
     if A is None:
-        visits: list[Any] = draw(st.lists(st.integers(0, S - 1), min_size=T, max_size=T))
+        visits: list[Any] = draw(
+            st.lists(st.integers(0, S - 1), min_size=T, max_size=T)
+        )
     else:
         visits = draw(
             st.lists(
@@ -333,7 +335,9 @@ def _visits(draw: Any) -> dict[str, Any]:
         "visits": visits,
         "discount_t": np.where(starts, 0.0, gamma),
         "lambda_": draw(st.floats(0.0, 1.0)),
-        "e0": draw(hnp.arrays(np.float64, shape, elements=st.floats(0.0, 1.0, width=32))),
+        "e0": draw(
+            hnp.arrays(np.float64, shape, elements=st.floats(0.0, 1.0, width=32))
+        ),
     }
 
 
@@ -368,7 +372,9 @@ def check_eligibility_traces_closed_form(ex: dict[str, Any], impl: Any) -> None:
             arg = e.copy()
             out = call(impl, name, arg, visits[t], float(d[t]), lam)
             if not np.array_equal(arg, e):
-                raise TheoremViolation(f"{name} modified its argument e_tm1 at step {t}")
+                raise TheoremViolation(
+                    f"{name} modified its argument e_tm1 at step {t}"
+                )
             e = _array_of(out, shape, f"{name} at step {t}")
             expected = np.empty(shape)
             for x in np.ndindex(*shape):
@@ -391,7 +397,9 @@ def check_eligibility_traces_closed_form(ex: dict[str, Any], impl: Any) -> None:
 def _array_of(x: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
     arr = np.asarray(x, dtype=float)
     if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise TheoremViolation(f"{what} returned {x!r}, not a finite array of shape {shape}")
+        raise TheoremViolation(
+            f"{what} returned {x!r}, not a finite array of shape {shape}"
+        )
     return arr
 
 
@@ -569,9 +577,14 @@ def check_expected_sarsa_and_double_q_td_errors(ex: dict[str, Any], impl: Any) -
     # a second table, and ties: Q rounded to halves has tied actions in most examples
     Q1 = np.round(2 * Q) / 2
     Q2 = np.roll(Q, 1, axis=1) - 1.0
-    best = np.array([np.flatnonzero(row == row.max())[0] for row in Q1])  # lowest maximizer
+    best = np.array(
+        [np.flatnonzero(row == row.max())[0] for row in Q1]
+    )  # lowest maximizer
     want = mdp.R + mdp.gamma * np.einsum("sat,t->sa", P, Q2[np.arange(S), best])
-    for value, target_of, label in ((Q2, want, "Q_2"), (Q1, ref.q_from_v(mdp, Q1.max(axis=1)), "Q")):
+    for value, target_of, label in (
+        (Q2, want, "Q_2"),
+        (Q1, ref.q_from_v(mdp, Q1.max(axis=1)), "Q"),
+    ):
         dq = call(
             impl, "double_q_learning_td_error",
             np.broadcast_to(Q1[:, None, None, :], shape + (A,)).copy(), a_tm1.copy(),
@@ -1447,9 +1460,7 @@ def _ladder_n_step(draw: Any) -> dict[str, Any]:
     return ex
 
 
-def _n_step_return(
-    rewards: Any, gamma: float, tau: int, n: int, boot: float
-) -> float:
+def _n_step_return(rewards: Any, gamma: float, tau: int, n: int, boot: float) -> float:
     """G_{tau:tau+n} = R_{tau+1} + ... + gamma^{h-1} R_{tau+h} (+ gamma^n ``boot`` if the window
     of h = min(n, T - tau) rewards ends before the episode does), by the sum written out."""
     T = len(rewards)
@@ -1474,7 +1485,7 @@ TD(0); $n \ge T$ is every-visit Monte Carlo with a constant step size. The check
 episode off the result (a ladder, whose top state loops, so states recur) and replays the
 updates from the result's own values before the episode.
 """,
-    source=f"{SB}, section 7.1, equations (7.1)-(7.2) and the box \"n-step TD for estimating V\"",
+    source=f'{SB}, section 7.1, equations (7.1)-(7.2) and the box "n-step TD for estimating V"',
     uses=("n_step_td_prediction",),
     strategy=_ladder_n_step(),
     chapter="td-prediction",
@@ -1751,7 +1762,7 @@ returns that remain and never bootstrap from the terminal state. $n = 1$ is SARS
 replays, on the tagged chains of `q-learning-converges`, the transitions the run made (its
 rewards are tagged so that each episode's reward sum names them) and compares the final $Q$.
 """,
-    source=f"{SB}, section 7.2, equations (7.4)-(7.5) and the box \"n-step Sarsa\"",
+    source=f'{SB}, section 7.2, equations (7.4)-(7.5) and the box "n-step Sarsa"',
     uses=("n_step_sarsa",),
     strategy=_chain_n_step(),
     chapter="td-control",

@@ -414,12 +414,19 @@ def check_best_action_ties(ex: dict[str, Any], impl: Any) -> None:
         child = ref.Node(game, (a,), mover=0)
         child.N, child.Q = N[a], Q[a]
         root.children[a] = child
-    scores = np.array(N, dtype=float) if rule == "visits" else np.where(np.array(N) > 0, Q, -np.inf)
+    scores = (
+        np.array(N, dtype=float)
+        if rule == "visits"
+        else np.where(np.array(N) > 0, Q, -np.inf)
+    )
     best = np.flatnonzero(scores == scores.max())
-    rng = np.random.default_rng(ex["seed"])
     counts = np.zeros(k)
-    for _ in range(TIE_DRAWS):
-        a = call(impl, "best_action", root, rng, rule)
+    for i in range(TIE_DRAWS):
+        # a generator of its own for each draw: the grader sends arguments to its worker by
+        # value, so one generator passed again and again would draw the same number each time
+        a = call(
+            impl, "best_action", root, np.random.default_rng([ex["seed"], i]), rule
+        )
         if a not in best:
             raise TheoremViolation(
                 f"best_action(rule={rule!r}) chose {a!r} at a root with N = {N}, Q = {Q}: "
@@ -736,9 +743,14 @@ def check_negamax(ex: dict[str, Any], impl: Any) -> None:
             values = [minimax(s, n_players, len(path) + 1) for s in sub]
             values = values if mover == 0 else [-x for x in values]
             best = {a for a, x in enumerate(values) if x == max(values)}
-            for tol in (1e-9, 0.0):  # the default, and exact ties (the payoffs are exact)
+            for tol in (
+                1e-9,
+                0.0,
+            ):  # the default, and exact ties (the payoffs are exact)
                 got_set = set(
-                    call(impl, "optimal_actions", game, path, table=table_moves, tol=tol)
+                    call(
+                        impl, "optimal_actions", game, path, table=table_moves, tol=tol
+                    )
                 )
                 if got_set != best:
                     raise TheoremViolation(

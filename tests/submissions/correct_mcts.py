@@ -1,6 +1,7 @@
 """Correct MCTS functions written differently from the reference: numpy scalars for the
-scores, the backup as (N Q + G) / (N + 1) over a copy, and best_action breaking ties by the
-last of the maximizers (any tied child is allowed), by max over (statistic, action) pairs."""
+scores, the backup as (N Q + G) / (N + 1) over a copy, and best_action drawing among the
+tied best children with rng.integers instead of the reference's uniform float (ties must be
+broken uniformly at random: best-action-breaks-ties-at-random)."""
 
 import math
 
@@ -36,6 +37,9 @@ def mcts_backup(q, n, movers, g):
 
 def best_action(root, rng, rule="visits"):
     if rule == "visits":
-        return max((child.N, a) for a, child in root.children.items())[1]
-    visited = [(child.Q, a) for a, child in root.children.items() if child.N > 0]
-    return max(visited)[1]
+        scores = {a: child.N for a, child in root.children.items()}
+    else:
+        scores = {a: child.Q for a, child in root.children.items() if child.N > 0}
+    top = max(scores.values())
+    tied = sorted(a for a, v in scores.items() if v == top)
+    return tied[int(rng.integers(len(tied)))]
