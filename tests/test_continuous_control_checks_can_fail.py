@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pytest
 import scipy.linalg
-from mutant_harness import assert_caught, theorems_of
+from mutant_harness import assert_caught, edited, theorems_of
 
 import reference as ref
 from reference import TabularMDP
@@ -259,7 +259,32 @@ def soft_evaluation_entropy_sign(
     )
 
 
+#: BUG (a survivor of make mutate): the threshold tol (1 - g) - 2 g, negative, so soft value
+#: iteration goes on until a sweep changes nothing at all.
+soft_vi_negative_threshold = edited(
+    ref.soft_value_iteration,
+    "threshold = np.inf if g == 0.0 else tol * (1.0 - g) / (2.0 * g)",
+    "threshold = np.inf if g == 0.0 else tol * (1.0 - g) - (2.0 * g)",
+)
+#: BUG: the threshold without its factor (1 - g) / (2 g): it stops too early for g > 1/3.
+soft_vi_naive_threshold = edited(
+    ref.soft_value_iteration,
+    "threshold = np.inf if g == 0.0 else tol * (1.0 - g) / (2.0 * g)",
+    "threshold = np.inf if g == 0.0 else tol",
+)
+
+
 MUTANTS = [
+    (
+        "soft-bellman-contraction",
+        "threshold negative",
+        {"soft_value_iteration": soft_vi_negative_threshold},
+    ),
+    (
+        "soft-bellman-contraction",
+        "naive threshold",
+        {"soft_value_iteration": soft_vi_naive_threshold},
+    ),
     (
         "score-function-mean-zero",
         "d/d log_std without the -1",

@@ -786,7 +786,9 @@ With the soft maximum $V(s) = \alpha \log \sum_a \exp(Q(s, a)/\alpha)$, the soft
 $(\mathcal T_\alpha Q)(s, a) = R(s, a) + \gamma \sum_{s'} P_{sa}(s') V(s')$ satisfies
 $\|\mathcal T_\alpha Q_1 - \mathcal T_\alpha Q_2\|_\infty \le \gamma \|Q_1 - Q_2\|_\infty$. So soft value
 iteration $Q_{k+1} = \mathcal T_\alpha Q_k$ contracts at rate $\gamma$, $\|Q_{k+2} - Q_{k+1}\|_\infty
-\le \gamma\|Q_{k+1} - Q_k\|_\infty$, to the unique soft-optimal $Q^*_\alpha$.
+\le \gamma\|Q_{k+1} - Q_k\|_\infty$, to the unique soft-optimal $Q^*_\alpha$. `soft_value_iteration`
+stops after the first sweep with $\|Q_{k+1} - Q_k\|_\infty < \varepsilon(1 - \gamma)/(2\gamma)$,
+value iteration's rule.
 """,
     source=f"{NOTES}; {HAARNOJA17}, Theorem 2 and Appendix A.2; {HAARNOJA18}, Lemma 1 (the same argument "
     "for the backup of a fixed policy); "
@@ -841,6 +843,14 @@ def check_soft_bellman_contraction(ex: dict[str, Any], impl: Any) -> None:
         raise TheoremViolation(
             f"soft value iteration's residuals {r[k]!r} then {r[k + 1]!r}: "
             f"not a contraction at rate gamma = {g}"
+        )
+    # It stops after the first sweep below the threshold (value iteration's rule), not later.
+    threshold = np.inf if g == 0 else SOFT_TOL * (1 - g) / (2 * g)
+    below = np.flatnonzero((r < threshold) | (r == 0.0))
+    if r.size == 0 or below.size == 0 or below[0] != r.size - 1:
+        raise TheoremViolation(
+            f"soft value iteration's residuals {fmt(r)} do not end at the first sweep below "
+            f"tol (1 - gamma) / (2 gamma) = {threshold:.3g} (gamma = {g})"
         )
     # The stopping rule ||Q_{k+1} - Q_k|| < tol (1 - gamma) / (2 gamma) gives ||T Q - Q|| <
     # tol (1 - gamma) / 2, hence ||Q - Q*|| <= ||T Q - Q|| / (1 - gamma) < tol / 2.
