@@ -28,7 +28,7 @@ from reference.envs import TabularEnv
 
 from . import strategies as sts
 from . import symbolic_learning
-from ._judging import call, fmt, matrix, vector
+from ._judging import array, call, fmt, matrix, vector
 from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 
@@ -375,7 +375,7 @@ def check_eligibility_traces_closed_form(ex: dict[str, Any], impl: Any) -> None:
                 raise TheoremViolation(
                     f"{name} modified its argument e_tm1 at step {t}"
                 )
-            e = _array_of(out, shape, f"{name} at step {t}")
+            e = array(out, shape, f"{name} at step {t}")
             expected = np.empty(shape)
             for x in np.ndindex(*shape):
                 key = x[0] if len(shape) == 1 else x
@@ -392,15 +392,6 @@ def check_eligibility_traces_closed_form(ex: dict[str, Any], impl: Any) -> None:
                     f"{lam!r}, from e = {fmt(ex['e0'])}) {name} gives {fmt(e)}, but the decayed "
                     f"visits give {fmt(expected)}"
                 )
-
-
-def _array_of(x: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
-    arr = np.asarray(x, dtype=float)
-    if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise TheoremViolation(
-            f"{what} returned {x!r}, not a finite array of shape {shape}"
-        )
-    return arr
 
 
 # ---------------------------------------------------------------------------- expectations
@@ -1006,13 +997,18 @@ def _ladder_episodes(
     return episodes
 
 
-def _history(res: Any, n: int, S: int, what: str) -> np.ndarray:
+def _history(
+    res: Any, n: int, S: int, what: str, V0: np.ndarray | None = None
+) -> np.ndarray:
+    """``res.history`` as (n + 1, S): its last row is ``res.V`` and, with ``V0``, its first is V0."""
     H = matrix(_field(res, "history", what), (n + 1, S), f"{what}.history")
     V = vector(_field(res, "V", what), S, f"{what}.V")
     if not _close(H[-1], V, _sup(V)):
         raise TheoremViolation(
             f"{what}.V = {fmt(V)} is not its last history row {fmt(H[-1])}"
         )
+    if V0 is not None and not _close(H[0], V0, _sup(V0)):
+        raise TheoremViolation(f"{what}.history[0] = {fmt(H[0])} is not V0 = {fmt(V0)}")
     return H
 
 
@@ -1263,11 +1259,7 @@ def _check_lambda_return_updates(
         V0=ex["V0"].copy(),
         **options,
     )
-    H = _history(res, n, S, what)
-    if not _close(H[0], ex["V0"], _sup(ex["V0"])):
-        raise TheoremViolation(
-            f"{what}.history[0] = {fmt(H[0])} is not V0 = {fmt(ex['V0'])}"
-        )
+    H = _history(res, n, S, what, ex["V0"])
     for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n, what)):
         expected = _lambda_return_step(H[k], states, rewards, g, lam, alpha)
         if not _close(
@@ -1343,11 +1335,7 @@ def check_online_td_lambda_loop(ex: dict[str, Any], impl: Any) -> None:
         np.random.default_rng(ex["seed"]), alpha=alpha, gamma=g, V0=ex["V0"].copy(),
         trace=ex["trace"], online=True,
     )  # fmt: skip
-    H = _history(res, n, S, what)
-    if not _close(H[0], ex["V0"], _sup(ex["V0"])):
-        raise TheoremViolation(
-            f"{what}.history[0] = {fmt(H[0])} is not V0 = {fmt(ex['V0'])}"
-        )
+    H = _history(res, n, S, what, ex["V0"])
     for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n, what)):
         V, e, T = H[k].copy(), np.zeros(S), rewards.size
         for t in range(T):
@@ -1427,11 +1415,7 @@ def check_td_one_is_monte_carlo(ex: dict[str, Any], impl: Any) -> None:
             gamma=g,
             V0=ex["V0"].copy(),
         )
-        H = _history(res, n, S, what)
-        if not _close(H[0], ex["V0"], _sup(ex["V0"])):
-            raise TheoremViolation(
-                f"{what}.history[0] = {fmt(H[0])} is not V0 = {fmt(ex['V0'])}"
-            )
+        H = _history(res, n, S, what, ex["V0"])
         for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n, what)):
             G, visited = _returns(rewards, g), states[:-1]
             if trace == "replacing":
@@ -1500,11 +1484,7 @@ def check_n_step_td_loop(ex: dict[str, Any], impl: Any) -> None:
         impl, "n_step_td_prediction", env, ex["policy"].copy(), n, n_ep,
         np.random.default_rng(ex["seed"]), alpha=alpha, gamma=g, V0=ex["V0"].copy(),
     )  # fmt: skip
-    H = _history(res, n_ep, S, what)
-    if not _close(H[0], ex["V0"], _sup(ex["V0"])):
-        raise TheoremViolation(
-            f"{what}.history[0] = {fmt(H[0])} is not V0 = {fmt(ex['V0'])}"
-        )
+    H = _history(res, n_ep, S, what, ex["V0"])
     for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n_ep, what)):
         V, T = H[k].copy(), rewards.size
         for tau in range(T):
