@@ -298,26 +298,6 @@ def _strategy_examples(draw: Any) -> dict[str, Any]:
     }
 
 
-def _chooses_with(
-    name: str, actions: Any, probs: np.ndarray, M: int, q: np.ndarray
-) -> None:
-    """Hoeffding for each of the k frequencies, union bound: total probability DELTA."""
-    a = np.asarray(actions)
-    k = probs.size
-    if a.shape != (M,) or np.any((a < 0) | (a >= k)):
-        raise TheoremViolation(
-            f"{name}.select returned shape {a.shape} or actions outside 0..{k - 1}"
-        )
-    freq = np.bincount(a.astype(np.int64), minlength=k) / M
-    radius = math.sqrt(math.log(2 * k / DELTA) / (2 * M))
-    worst = int(np.argmax(np.abs(freq - probs)))
-    if abs(freq[worst] - probs[worst]) > radius:
-        raise TheoremViolation(
-            f"{name} chose arm {worst} with frequency {freq[worst]:.4f} in {M} draws at Q = {fmt(q)}; "
-            f"its probability is {probs[worst]:.4f} (tolerance {radius:.4f})"
-        )
-
-
 @theorem(
     id="strategies-choose-by-their-probabilities",
     title="The epsilon-greedy and softmax strategies choose arms with their probabilities",
@@ -350,11 +330,16 @@ def check_strategies_choose_by_their_probabilities(
         strategy, eps_t = call(impl, "EpsilonGreedy", eps), eps
     best = q == q.max()
     greedy = (1.0 - eps_t) * best / best.sum() + eps_t / k
-    _chooses_with(f"EpsilonGreedy (epsilon_t = {eps_t:.4g})", strategy.select(state, t, rng),
-                       greedy, M, q)  # fmt: skip
     z = np.exp((q - q.max()) / tau)
-    _chooses_with(f"Softmax(tau = {tau!r})", call(impl, "Softmax", tau).select(state, t, rng),
-                       z / z.sum(), M, q)  # fmt: skip
+    # Hoeffding for each of the k frequencies, union bound: total probability DELTA
+    radius = math.sqrt(math.log(2 * k / DELTA) / (2 * M))
+    where = f"Q = {fmt(q)}"
+    for what, chosen, probs in (
+        (f"EpsilonGreedy (epsilon_t = {eps_t:.4g})", strategy, greedy),
+        (f"Softmax(tau = {tau!r})", call(impl, "Softmax", tau), z / z.sum()),
+    ):
+        draws = np.asarray(chosen.select(state, t, rng))
+        _frequencies_match(what, draws, M, probs, radius, where)
 
 
 @st.composite
