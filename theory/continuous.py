@@ -684,6 +684,17 @@ def _grid_queries(draw: Any) -> dict[str, Any]:
     }
 
 
+def _vertices(
+    low: np.ndarray, high: np.ndarray, res: Any
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(k, multi, X) of the grid: vertices per dimension, row j the multi-index of vertex j in
+    C order (the last dimension fastest), and vertex j = low + multi_j (high - low) / (k - 1)."""
+    d = low.size
+    k = np.broadcast_to(np.asarray(res), (d,))
+    multi = np.indices(tuple(k)).reshape(d, -1).T
+    return k, multi, low + multi * (high - low) / (k - 1)
+
+
 @theorem(
     id="nearest-vertex",
     title="The nearest vertex of a grid is found by rounding, not by flooring",
@@ -703,10 +714,7 @@ all vertices (any of several equally near vertices is accepted).
 def check_nearest_vertex(ex: dict[str, Any], impl: Any) -> None:
     low, high, res, s = ex["low"], ex["high"], ex["resolution"], ex["states"]
     d = low.size
-    k = np.broadcast_to(np.asarray(res), (d,))
-    # row j: the multi-index of vertex j, C order
-    multi = np.indices(tuple(k)).reshape(d, -1).T
-    X = low + multi * (high - low) / (k - 1)
+    k, _, X = _vertices(low, high, res)
     clipped = np.clip(s, low, high)
     dist = np.linalg.norm(clipped[:, None, :] - X[None], axis=2)  # (n, prod k)
     j = np.asarray(call(impl, "nearest_vertex", s.copy(), low.copy(), high.copy(), res))
@@ -768,9 +776,7 @@ upper edge belongs to the last cell).
 def check_interpolation_weights(ex: dict[str, Any], impl: Any) -> None:
     low, high, res, s = ex["low"], ex["high"], ex["resolution"], ex["states"]
     d, n = low.size, s.shape[0]
-    k = np.broadcast_to(np.asarray(res), (d,))
-    multi = np.indices(tuple(k)).reshape(d, -1).T
-    X = low + multi * (high - low) / (k - 1)
+    k, multi, X = _vertices(low, high, res)
     out = call(impl, "interpolation_weights", s.copy(), low.copy(), high.copy(), res)
     idx, w = (np.asarray(a) for a in out)
     shapes_ok = idx.shape == (n, 2**d) and w.shape == (n, 2**d)
@@ -1919,6 +1925,17 @@ def check_discretize_by_sampling(ex: dict[str, Any], impl: Any) -> None:
 
 
 # ---------------------------------------------------------------------------- discretization cost
+def _to_one_point(low: np.ndarray, high: np.ndarray, u: np.ndarray) -> Any:
+    """Dynamics that move every vertex, under action a, to the one point low + (high - low)
+    u[a]: strictly inside a cell when u avoids the grid lines (generic draws in (0, 1)), so
+    multilinear interpolation spreads it over 2^d vertices."""
+
+    def dynamics(X: np.ndarray, a: int) -> np.ndarray:
+        return np.broadcast_to(low + (high - low) * u[a], np.shape(X)).copy()
+
+    return dynamics
+
+
 @st.composite
 def _cost_problem(draw: Any) -> dict[str, Any]:
     rng = np.random.default_rng(draw(seeds))
@@ -1978,10 +1995,7 @@ def check_discretization_cost(ex: dict[str, Any], impl: Any) -> None:
     low, high = -np.ones(d), np.ones(d)
     u, w = ex["u"], ex["w"]
 
-    def dynamics(X: np.ndarray, a: int) -> np.ndarray:
-        # every vertex moves to one point strictly inside a cell (u avoids the grid lines for
-        # generic draws): multilinear interpolation spreads it over 2^d vertices
-        return np.broadcast_to(low + (high - low) * u[a], np.shape(X)).copy()
+    dynamics = _to_one_point(low, high, u)
 
     def reward(X: np.ndarray, a: int) -> np.ndarray:
         return np.asarray(X, dtype=float) @ w[a]
@@ -2065,8 +2079,7 @@ def check_discretization_terminal_sink(ex: dict[str, Any], impl: Any) -> None:
     N = X.shape[0]
     successor_terminal = ex["successor_terminal"]
 
-    def dynamics(Y: np.ndarray, a: int) -> np.ndarray:
-        return np.broadcast_to(low + (high - low) * u[a], np.shape(Y)).copy()
+    dynamics = _to_one_point(low, high, u)
 
     def reward(Y: np.ndarray, a: int) -> np.ndarray:
         return np.asarray(Y, dtype=float) @ w[a] + 1.0
@@ -2100,12 +2113,11 @@ def check_discretization_terminal_sink(ex: dict[str, Any], impl: Any) -> None:
             corner = low + (c + np.array(b)) * h
             j = int(np.flatnonzero(np.all(np.isclose(X, corner), axis=1))[0])
             weights[j] += float(np.prod(np.where(np.array(b) == 1, f, 1.0 - f)))
+        r_a = reward(X, a)
         for s in range(N + 1):
-            if s == N or end[s] or successor_terminal:
-                want_p = sink
-                want_r = 0.0 if s == N or end[s] else float(X[s] @ w[a] + 1.0)
-            else:
-                want_p, want_r = weights, float(X[s] @ w[a] + 1.0)
+            absorbed = s == N or end[s]
+            want_p = sink if absorbed or successor_terminal else weights
+            want_r = 0.0 if absorbed else float(r_a[s])
             where = (
                 "the sink"
                 if s == N
