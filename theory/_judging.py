@@ -100,3 +100,10 @@ def optimal_actions_violations(
     """States where ``policy`` picks an action more than ``tol`` below max_a Q*(s, a)."""
     chosen = Q_star[np.arange(mdp.n_states), policy]
     return np.flatnonzero(chosen < Q_star.max(axis=1) - tol)
+
+
+def stops_at_first_below(residuals: np.ndarray, threshold: float) -> bool:
+    """Whether a run of sweeps ended at the first one whose residual is below ``threshold``
+    (or exactly 0): value iteration's stopping rule (Puterman 1994, Theorem 6.3.1)."""
+    below = np.flatnonzero((residuals < threshold) | (residuals == 0.0))
+    return bool(below.size) and int(below[0]) == residuals.size - 1

@@ -27,7 +27,7 @@ from scipy.special import softmax as _softmax
 
 from . import oracles
 from ._judging import array as _array
-from ._judging import call, fmt
+from ._judging import call, fmt, stops_at_first_below
 from ._judging import sup as _sup
 from .registry import TheoremViolation, theorem
 from .strategies import gammas, mdps, policies
@@ -846,8 +846,7 @@ def check_soft_bellman_contraction(ex: dict[str, Any], impl: Any) -> None:
         )
     # It stops after the first sweep below the threshold (value iteration's rule), not later.
     threshold = np.inf if g == 0 else SOFT_TOL * (1 - g) / (2 * g)
-    below = np.flatnonzero((r < threshold) | (r == 0.0))
-    if r.size == 0 or below.size == 0 or below[0] != r.size - 1:
+    if not stops_at_first_below(r, threshold):
         raise TheoremViolation(
             f"soft value iteration's residuals {fmt(r)} do not end at the first sweep below "
             f"tol (1 - gamma) / (2 gamma) = {threshold:.3g} (gamma = {g})"

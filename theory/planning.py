@@ -40,6 +40,7 @@ from ._judging import (
     int_policy,
     matrix,
     optimal_actions_violations,
+    stops_at_first_below,
     tolerance,
     value_scale,
     vector,
@@ -390,8 +391,9 @@ def _check_stopping_residual(name: str, ex: dict[str, Any], res: Any) -> None:
             f"below epsilon (1 - gamma) / (2 gamma) = {threshold:.6g} (gamma = {g})"
         )
     if name == "value_iteration":
-        early = np.flatnonzero((residuals[:-1] < threshold) & (residuals[:-1] > 0))
-        if early.size or residuals.size != int(res.iterations):
+        if not stops_at_first_below(residuals, threshold) or residuals.size != int(
+            res.iterations
+        ):
             raise TheoremViolation(
                 f"value_iteration(tol = {eps:.6g}) made {res.iterations} sweeps with residuals "
                 f"{fmt(residuals)}: one per sweep, stopping at the first below {threshold:.6g}"
