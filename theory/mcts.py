@@ -379,8 +379,8 @@ def _tied_roots(draw: Any) -> dict[str, Any]:
     if max(N) == 0:
         N[draw(st.integers(0, k - 1))] = 1
     Q = draw(st.lists(st.sampled_from([-1.0, 0.0, 0.5, 1.0]), min_size=k, max_size=k))
-    return {"N": N, "Q": Q, "rule": draw(st.sampled_from(["visits", "value"])),
-            "seed": draw(st.integers(0, 2**32 - 1))}  # fmt: skip
+    rule = draw(st.sampled_from(["visits", "value"]))
+    return {"N": N, "Q": Q, "rule": rule, "seed": draw(st.integers(0, 2**32 - 1))}
 
 
 #: Draws of ``best-action-breaks-ties-at-random``, and its false-failure probability.
@@ -743,10 +743,8 @@ def check_negamax(ex: dict[str, Any], impl: Any) -> None:
             values = [minimax(s, n_players, len(path) + 1) for s in sub]
             values = values if mover == 0 else [-x for x in values]
             best = {a for a, x in enumerate(values) if x == max(values)}
-            for tol in (
-                1e-9,
-                0.0,
-            ):  # the default, and exact ties (the payoffs are exact)
+            # the default tolerance, and exact ties (the payoffs are exact)
+            for tol in (1e-9, 0.0):
                 got_set = set(
                     call(
                         impl, "optimal_actions", game, path, table=table_moves, tol=tol
