@@ -772,121 +772,32 @@ MUTANTS = [
 
 
 # ---------------------------------------------------------------- functions no other theorem calls
-def _sampling_with_values(value):
-    """discretize_by_sampling with each sample's probability given by ``value(m)``."""
-
-    def discretize(
-        sample_next,
-        reward,
-        low,
-        high,
-        resolution,
-        n_actions,
-        gamma,
-        n_samples,
-        rng,
-        terminal=None,
-    ):
-        mdp = ref.discretize_by_sampling(
-            sample_next,
-            reward,
-            low,
-            high,
-            resolution,
-            n_actions,
-            gamma,
-            n_samples,
-            rng,
-            terminal,
-        )
-        P = mdp.dense_P().copy()
-        S = P.shape[0]
-        end = S - 1 if terminal is not None else S
-        P[:end] *= value(n_samples) * n_samples
-        return ref.TabularMDP(P, mdp.R, mdp.gamma)
-
-    return discretize
+#: BUG (a survivor of make mutate): each sample weighs 1 + m, not 1/m.
+sampling_probabilities_one_plus_m = edited(
+    ref.discretize_by_sampling,
+    "vals.append(np.full(N * m, 1.0 / m))",
+    "vals.append(np.full(N * m, 1.0 + m))",
+)
 
 
-def sampling_probabilities_one_plus_m(*args, **kwargs):
-    """BUG: vals.append(np.full(N * m, 1.0 + m)): each sample weighs 1 + m, not 1/m."""
-    return _sampling_with_values(lambda m: 1.0 + m)(*args, **kwargs)
-
-
-def sampling_floor_vertex(
-    sample_next,
-    reward,
-    low,
-    high,
-    resolution,
-    n_actions,
-    gamma,
-    n_samples,
-    rng,
-    terminal=None,
-):
+def sampling_floor_vertex(*args, **kwargs):
     """BUG: each sample counted at the vertex below it (floor), not the nearest one."""
-    import reference.continuous as rc
-
-    original = rc.nearest_vertex
-    rc.nearest_vertex = nearest_vertex_floor
-    try:
-        return ref.discretize_by_sampling(
-            sample_next,
-            reward,
-            low,
-            high,
-            resolution,
-            n_actions,
-            gamma,
-            n_samples,
-            rng,
-            terminal,
-        )
-    finally:
-        rc.nearest_vertex = original
+    with mock.patch.object(ref.continuous, "nearest_vertex", nearest_vertex_floor):
+        return ref.discretize_by_sampling(*args, **kwargs)
 
 
-def sampling_terminal_keeps_reward(
-    sample_next,
-    reward,
-    low,
-    high,
-    resolution,
-    n_actions,
-    gamma,
-    n_samples,
-    rng,
-    terminal=None,
-):
-    """BUG: terminal vertices keep their reward (R not zeroed where the episode has ended)."""
-    mdp = ref.discretize_by_sampling(
-        sample_next,
-        reward,
-        low,
-        high,
-        resolution,
-        n_actions,
-        gamma,
-        n_samples,
-        rng,
-        terminal,
-    )
-    if terminal is None:
-        return mdp
-    X = ref.grid_points(low, high, resolution)
-    R = mdp.R.copy()
-    for a in range(n_actions):
-        R[: X.shape[0], a] = reward(X, a)
-    return ref.TabularMDP(mdp.P, R, mdp.gamma)
+#: BUG: terminal vertices keep their reward (R not zeroed where the episode has ended).
+sampling_terminal_keeps_reward = edited(
+    ref.discretize_by_sampling,
+    'R[:N, a] = np.where(end, 0.0, _real(reward(X, a), f"reward(X, {a})", 1))',
+    'R[:N, a] = _real(reward(X, a), f"reward(X, {a})", 1)',
+)
 
 
-def cost_states_over_actions(resolution, dim, n_actions, successors=None):
-    """BUG: nnz = S // A * successors (the actions divided, not multiplied)."""
-    out = ref.discretization_cost(resolution, dim, n_actions, successors)
-    S = out["states"]
-    nnz = S // n_actions * (2**dim if successors is None else successors)
-    return {**out, "nonzeros": nnz, "sparse_bytes": 12 * nnz + 4 * (S * n_actions + 1)}
+#: BUG (a survivor of make mutate): nnz = S // A * successors, the actions divided.
+cost_states_over_actions = edited(
+    ref.discretization_cost, "nnz = S * A * (", "nnz = S // A * ("
+)
 
 
 def cost_int64_indices(resolution, dim, n_actions, successors=None):
@@ -972,10 +883,10 @@ def gmc_divides_by_features(phi, returns, alpha, theta0=None):
     return np.array(out)
 
 
-def gmc_loop_never_runs(phi, returns, alpha, theta0=None):
-    """BUG: the loop over range(G.size - G.size): only theta_0 is returned."""
-    th = np.zeros(np.shape(phi)[1]) if theta0 is None else np.array(theta0, dtype=float)
-    return np.array([th])
+#: BUG (a survivor of make mutate): the loop never runs, only theta_0 is returned.
+gmc_loop_never_runs = edited(
+    ref.gradient_monte_carlo, "for t in range(G.size):", "for t in []:"
+)
 
 
 def gmc_step_from_theta0(phi, returns, alpha, theta0=None):
