@@ -228,6 +228,14 @@ def lambda_return_prediction(
     return Prediction(V, np.array(history), np.array(returns), np.array(lengths))
 
 
+def _window_return(rewards, tau, n, T, gamma):
+    """R_{tau+1} + gamma R_{tau+2} + ... up to R_{min(tau+n, T)}, summed forwards (rewards[i] is R_i)."""
+    return sum(
+        gamma ** (i - tau - 1) * rewards[i]
+        for i in range(tau + 1, int(min(tau + n, T)) + 1)
+    )
+
+
 def n_step_td_prediction(
     env, policy, n, n_episodes, rng, *, alpha=0.1, gamma=None, V0=None, max_steps=10_000
 ):
@@ -253,10 +261,7 @@ def n_step_td_prediction(
                     T = t + 1
             tau = t - n + 1
             if tau >= 0:
-                G = sum(
-                    gamma ** (i - tau - 1) * rewards[i]
-                    for i in range(tau + 1, int(min(tau + n, T)) + 1)
-                )
+                G = _window_return(rewards, tau, n, T, gamma)
                 if tau + n < T:
                     G += gamma**n * V[states[tau + n]]
                 V[states[tau]] += step(N[states[tau]]) * (G - V[states[tau]])
@@ -305,10 +310,7 @@ def n_step_sarsa(
                     actions.append(_explore(Q[s2], eps(k), rng))
             tau = t - n + 1
             if tau >= 0:
-                G = sum(
-                    gamma ** (i - tau - 1) * rewards[i]
-                    for i in range(tau + 1, int(min(tau + n, T)) + 1)
-                )
+                G = _window_return(rewards, tau, n, T, gamma)
                 if tau + n < T:
                     G += gamma**n * Q[states[tau + n], actions[tau + n]]
                 sa = (states[tau], actions[tau])
@@ -341,6 +343,10 @@ def _control(env, n_episodes, rng, alpha, epsilon, gamma, Q0, kind):
                 target = r
             elif kind == "sarsa":
                 target = r + gamma * Q[s2, a2]
+            elif kind == "expected_sarsa":
+                # equation (6.9), the mean over the epsilon-greedy policy written out
+                e, best = eps(k), np.flatnonzero(Q[s2] == Q[s2].max())
+                target = r + gamma * (e * Q[s2].mean() + (1 - e) * Q[s2, best].mean())
             else:
                 target = r + gamma * Q[s2].max()
             Q[s, a] += step(N[s, a]) * (target - Q[s, a])
@@ -363,33 +369,7 @@ def expected_sarsa(
     Q0=None,
     max_steps=10_000,
 ):
-    """Sutton & Barto's equation (6.9), the mean over the epsilon-greedy policy written out."""
-    gamma = env.gamma if gamma is None else gamma
-    step, eps = _step_size(alpha), _step_size(epsilon)
-    S, A = env.observation_space.n, env.action_space.n
-    Q = np.array(Q0, dtype=float) if Q0 is not None else np.zeros((S, A))
-    N = np.zeros((S, A), dtype=int)
-    returns, lengths, firsts = [], [], []
-    for k in range(n_episodes):
-        s, _ = env.reset(seed=int(rng.integers(2**31)))
-        e = eps(k)
-        total, t, done = 0.0, 0, False
-        while not done:
-            a = _explore(Q[s], e, rng)
-            if t == 0:
-                firsts.append(a)
-            s2, r, terminated, truncated, _ = env.step(a)
-            target = r
-            if not terminated:
-                maximizers = np.flatnonzero(Q[s2] == Q[s2].max())
-                mean = e * Q[s2].mean() + (1 - e) * Q[s2, maximizers].mean()
-                target = r + gamma * mean
-            Q[s, a] += step(N[s, a]) * (target - Q[s, a])
-            N[s, a] += 1
-            total, t, done, s = total + r, t + 1, terminated or truncated, s2
-        returns.append(total)
-        lengths.append(t)
-    return Control(Q, np.array(returns), np.array(lengths), np.array(firsts))
+    return _control(env, n_episodes, rng, alpha, epsilon, gamma, Q0, "expected_sarsa")
 
 
 def q_learning(
