@@ -171,8 +171,7 @@ class TicTacToeNoAntiDiagonal(ref.TicTacToe):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        # type: ignore[attr-defined]
-        lines = tuple(line for line in self._lines if line != (2, 4, 6))
+        lines = tuple(line for line in self._lines if line != (2, 4, 6))  # type: ignore[attr-defined]
         object.__setattr__(self, "_lines", lines)
 
 
@@ -182,31 +181,17 @@ def nim_sum_or(heaps: Any) -> int:
     return int(np.bitwise_or.reduce(np.asarray(heaps, dtype=np.int64), initial=0))
 
 
-def grundy_mex_from_one(game: Any, state: Any, table: dict | None = None) -> int:
-    """BUG: the mex searched from 1, so a position whose successors all have g > 0 gets
-    the smallest missing positive value (and a terminal position g = 1)."""
-    table = {} if table is None else table
-    key = state[0] if isinstance(game, ref.Nim) else state
-    if key not in table:
-        seen = {
-            grundy_mex_from_one(game, game.next_state(state, a), table)
-            for a in game.legal_actions(state)
-        }
-        table[key] = next(i for i in range(1, len(seen) + 2) if i not in seen)
-    return table[key]
-
-
-def grundy_max_plus_one(game: Any, state: Any, table: dict | None = None) -> int:
-    """BUG: max {g(s')} + 1 for the mex, which skips the gaps below the maximum."""
-    table = {} if table is None else table
-    key = state[0] if isinstance(game, ref.Nim) else state
-    if key not in table:
-        seen = [
-            grundy_max_plus_one(game, game.next_state(state, a), table)
-            for a in game.legal_actions(state)
-        ]
-        table[key] = max(seen, default=-1) + 1
-    return table[key]
+#: BUG: the mex searched from 1, so a position whose successors all have g > 0 gets the
+#: smallest missing positive value (and a terminal position g = 1).
+grundy_mex_from_one = edited(
+    ref.grundy, "range(len(seen) + 1)", "range(1, len(seen) + 2)"
+)
+#: BUG: max {g(s')} + 1 for the mex, which skips the gaps below the maximum.
+grundy_max_plus_one = edited(
+    ref.grundy,
+    "g = next(i for i in range(len(seen) + 1) if i not in seen)",
+    "g = max(seen, default=-1) + 1",
+)
 
 
 @dataclass(frozen=True)
@@ -326,15 +311,18 @@ def uct_reuse_resets(
 
 
 # ---------------------------------------------------------------- ties
+#: _argmax_random with rng.random() % m in place of rng.random() * m: always the first tie.
+_argmax_first_tie = edited(
+    reference.mcts._argmax_random,
+    "rng.random() * len(winners)",
+    "rng.random() % len(winners)",
+)
+
+
 def best_action_first_tie(root: Any, rng: Any, rule: str = "visits") -> int:
-    """BUG (a survivor of make mutate): rng.random() % m in place of rng.random() * m, which
-    is always the first of the tied best children."""
-    wrong = edited(
-        reference.mcts._argmax_random,
-        "rng.random() * len(winners)",
-        "rng.random() % len(winners)",
-    )
-    with mock.patch.object(reference.mcts, "_argmax_random", wrong):
+    """BUG (a survivor of make mutate): best_action through _argmax_first_tie, which always
+    picks the first of the tied best children."""
+    with mock.patch.object(reference.mcts, "_argmax_random", _argmax_first_tie):
         return int(ref.best_action(root, rng, rule))
 
 
