@@ -25,6 +25,7 @@ Run ``python tests/bench_planning.py --quick`` for a smaller version (S <= 10^5)
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import time
 import tracemalloc
@@ -212,12 +213,6 @@ def triad_functions(n: int = 2**25) -> tuple[dict[str, Callable[[], Any]], int]:
     return fns, 3 * 8 * n
 
 
-def triad_bandwidth(n: int = 2**25, rounds: int = 10) -> dict[str, float]:
-    """Memory bandwidth in bytes/s by the triads of :func:`triad_functions`, timed in turns."""
-    fns, moved = triad_functions(n)
-    return {name: moved / t for name, t in paired_best(fns, rounds).items()}
-
-
 def _numba_threads() -> int:
     import numba
 
@@ -235,6 +230,7 @@ def _triad_kernel() -> Callable[..., None]:
     return triad
 
 
+@functools.cache
 def _gather_kernel() -> Callable[..., float]:
     import numba
 
