@@ -85,14 +85,15 @@ seeds: $(STAMP)
 #   make mutate MUTATE_MODULES="reference/bellman.py reference/exploration.py" MUTATE_SAMPLE=30
 # Variables: MUTATE_MODULES, MUTATE_SUITES (theorems tests), MUTATE_SAMPLE (a count or a
 # fraction per module), MUTATE_SEED, MUTATE_EXAMPLES, MUTATE_TIME_LIMIT, MUTATE_AFTER_THEOREMS
-# (1: the tests run only what the theorems left alive); MUTATE_ARGS=--resume goes on with an
+# (1: the tests run only what the theorems left alive), MUTATE_JOBS (modules run at once, e.g. 2);
+# MUTATE_ARGS=--resume goes on with an
 # interrupted run. The report: build/mutate/report.md (see tools/mutate).
 MUTATE_ARGS ?=
 mutate: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[mutate]"
 	MUTATE_MODULES="$(MUTATE_MODULES)" MUTATE_SUITES="$(MUTATE_SUITES)" MUTATE_SAMPLE="$(MUTATE_SAMPLE)" \
 	MUTATE_SEED="$(MUTATE_SEED)" MUTATE_EXAMPLES="$(MUTATE_EXAMPLES)" MUTATE_TIME_LIMIT="$(MUTATE_TIME_LIMIT)" \
-	MUTATE_AFTER_THEOREMS="$(MUTATE_AFTER_THEOREMS)" \
+	MUTATE_AFTER_THEOREMS="$(MUTATE_AFTER_THEOREMS)" MUTATE_JOBS="$(MUTATE_JOBS)" \
 	$(BIN)/python -m tools.mutate $(MUTATE_ARGS)
 
 lint: $(STAMP)

@@ -23,6 +23,9 @@ How it stays affordable on two shared cores:
   module it mutated; each mutant runs only what judges its module;
 - the theorems run with 20 examples, a fixed seed, no shrinking and a 10 s limit each (a
   mutant that loops fails at the limit); pytest runs with ``-x`` and a fixed Hypothesis seed;
+- each mutant's command is run by a fork server that has imported numpy, scipy, Hypothesis
+  and the rest once (:mod:`tools.mutate.forkserver`): a mutant costs its theorems and the
+  import of the project, not 1.3 s of libraries; ``--jobs 2`` runs two modules at once;
 - operators whose mutants are only type errors are filtered out (``cosmic-ray.toml``);
 - ``--sample`` runs a random subset of each module's mutants (the same for both suites),
   ``--modules`` some modules, ``--suites`` one suite.
@@ -38,6 +41,8 @@ Options (``make mutate`` passes the ``MUTATE_*`` variables of the same names)::
   --seed N             MUTATE_SEED        seed of the sample (default 0)
   --examples N         MUTATE_EXAMPLES    examples per theorem (default 20)
   --time-limit S       MUTATE_TIME_LIMIT  seconds per theorem (default 10)
+  --jobs N             MUTATE_JOBS        modules run at once, each in a copy of its own (default 1)
+  --no-forkserver                         start a fresh Python for each mutant (slower; to compare)
   --out DIR                               sessions, configs and reports (default build/mutate)
   --resume                                go on with the sessions of an interrupted run (of
                                           the same source: mutants are positions in it)
@@ -49,18 +54,24 @@ from __future__ import annotations
 
 import argparse
 import ast
+import contextlib
 import json
 import os
+import queue
 import random
 import shlex
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .forkserver import third_party_modules
 from .targets import ROOT, pytest_targets, reference_modules, theorems_for
 
 try:
@@ -142,9 +153,9 @@ class SessionResult:
 
 
 # ------------------------------------------------------------------------------ set-up
-def copy_project(out: Path) -> Path:
-    """A fresh copy of the project in ``out/tree``, without caches, for cosmic-ray to mutate."""
-    tree = out / "tree"
+def copy_project(out: Path, name: str = "tree") -> Path:
+    """A fresh copy of the project in ``out/<name>``, without caches, for cosmic-ray to mutate."""
+    tree = out / name
     if tree.exists():
         shutil.rmtree(tree)
     tree.mkdir(parents=True)
@@ -174,14 +185,23 @@ def environment(tree: Path) -> dict[str, str]:
     return env
 
 
-def test_command(suite: str, module: str, args: argparse.Namespace) -> list[str] | None:
-    """The command that judges a mutant of ``module`` in ``suite``; None if nothing judges it."""
+def test_command(
+    suite: str, module: str, args: argparse.Namespace, server: Path | None = None
+) -> list[str] | None:
+    """The command that judges a mutant of ``module`` in ``suite``; None if nothing judges it.
+
+    With ``server`` (a fork server's socket, :mod:`tools.mutate.forkserver`), the command is
+    the server's client, which has the server fork and run the same module and arguments."""
+    python = (
+        [sys.executable, "-m"]
+        if server is None
+        else [sys.executable, "-m", "tools.mutate.forkserver", f"--socket={server}", "--"]
+    )
     if suite == "theorems":
         if not theorems_for(module):
             return None
         return [
-            sys.executable,
-            "-m",
+            *python,
             "tools.mutate.run_theorems",
             module,
             f"--examples={args.examples}",
@@ -191,8 +211,7 @@ def test_command(suite: str, module: str, args: argparse.Namespace) -> list[str]
     if not targets:
         return None
     pytest = [
-        sys.executable,
-        "-m",
+        *python,
         "pytest",
         "-x",
         "-q",
@@ -225,18 +244,21 @@ def run_session(
     env: dict[str, str],
     args: argparse.Namespace,
     only: set[tuple[str, int]] | None = None,
+    server: Path | None = None,
 ) -> SessionResult:
     """Init, filter, sample and execute the cosmic-ray session of one module and suite.
 
     ``only``: run no mutant outside it (operator, occurrence), recording the others as
-    killed by the theorems (``--after-theorems``)."""
+    killed by the theorems (``--after-theorems``). ``server``: the fork server of ``tree``
+    that runs each mutant's command (the unmutated baseline runs as a process of its own)."""
     from cosmic_ray.config import load_config, serialize_config
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
 
     result = SessionResult(suite, module)
     command = test_command(suite, module, args)
-    if command is None:
+    per_mutant = test_command(suite, module, args, server)
+    if command is None or per_mutant is None:
         result.note = "nothing judges this module"
         return result
     stem = module.removesuffix(".py").replace("/", ".")
@@ -264,7 +286,7 @@ def run_session(
 
     config = load_config(str(HERE / "cosmic-ray.toml"))
     config["module-path"] = module
-    config["test-command"] = shlex.join(command)
+    config["test-command"] = shlex.join(per_mutant)
     config["timeout"] = session_timeout(suite, module, result.baseline_seconds, args)
     config_file.write_text(serialize_config(config))
     if not resume:
@@ -630,6 +652,62 @@ def describe(m: Mutant) -> str:
     return f"- {where} ({m.operator} #{m.occurrence})\n      - {m.original}\n      + {mutated}"
 
 
+def run_module(
+    module: str, tree: Path, server: Path | None, args: argparse.Namespace
+) -> list[SessionResult]:
+    """The sessions of one module, a suite after the other, in ``tree``."""
+    env = environment(tree)
+    results = []
+    survivors: set[tuple[str, int]] | None = None
+    for suite in args.suites:
+        only = survivors if suite == "tests" and args.after_theorems else None
+        result = run_session(suite, module, tree, env, args, only, server)
+        results.append(result)
+        if suite == "theorems" and not result.note:
+            survivors = {
+                (m.operator_name, m.occurrence)
+                for m in result.mutants
+                if m.outcome in ("survived", "error")
+            }
+    return results
+
+
+@contextlib.contextmanager
+def fork_server(tree: Path, env: dict[str, str], preload: Path) -> Iterator[Path]:
+    """A fork server (:mod:`tools.mutate.forkserver`) for ``tree``; yields its socket."""
+    folder = Path(tempfile.mkdtemp(prefix="rlref-mutate-"))  # a short path: sockets need one
+    socket_path = folder / "server.sock"
+    log = (tree.parent / f"forkserver-{tree.name}.log").open("w")
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tools.mutate.forkserver",
+            "--serve",
+            f"--socket={socket_path}",
+            f"--preload={preload}",
+        ],
+        cwd=tree,
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not socket_path.exists():
+            if process.poll() is not None or time.monotonic() > deadline:
+                raise SystemExit(
+                    f"the fork server of {tree} did not start; see {log.name}"
+                )
+            time.sleep(0.1)
+        yield socket_path
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
+        log.close()
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 # ------------------------------------------------------------------------------ main
 def parse_out(argv: list[str] | None) -> Path:
     """Only ``--out``, which is needed before anything is imported."""
@@ -662,6 +740,10 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "mutate")
     parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--jobs", type=int, default=env("MUTATE_JOBS") or "1")
+    parser.add_argument(
+        "--no-forkserver", dest="forkserver", action="store_false", default=True
+    )
     parser.add_argument(
         "--after-theorems",
         action="store_true",
@@ -676,6 +758,8 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     unknown = [m for m in args.modules if m not in known]
     if unknown:
         parser.error(f"not modules of reference/: {unknown}; they are {known}")
+    if args.jobs < 1:
+        parser.error("--jobs must be at least 1")
     if args.sample is not None and not args.sample > 0:
         parser.error("--sample must be positive")
     args.out = args.out.resolve()
@@ -690,21 +774,34 @@ def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(tree))
     args = parse(argv)
     entries = load_equivalents()
-    env = environment(tree)
-    results = []
     start = time.perf_counter()
-    for module in args.modules:
-        survivors: set[tuple[str, int]] | None = None
-        for suite in args.suites:
-            only = survivors if suite == "tests" and args.after_theorems else None
-            result = run_session(suite, module, tree, env, args, only)
-            results.append(result)
-            if suite == "theorems" and not result.note:
-                survivors = {
-                    (m.operator_name, m.occurrence)
-                    for m in result.mutants
-                    if m.outcome in ("survived", "error")
-                }
+    # One copy of the project per job: cosmic-ray mutates files in place, so two sessions
+    # in one copy would see each other's mutants.
+    trees = [tree] + [copy_project(out, f"tree{k}") for k in range(1, args.jobs)]
+    with contextlib.ExitStack() as stack:
+        servers: list[Path | None] = [None] * len(trees)
+        if args.forkserver:
+            preload = out / "preload.txt"
+            preload.write_text(
+                "\n".join(third_party_modules(tree, environment(tree))) + "\n"
+            )
+            servers = [
+                stack.enter_context(fork_server(t, environment(t), preload))
+                for t in trees
+            ]
+        free: queue.Queue[int] = queue.Queue()
+        for k in range(len(trees)):
+            free.put(k)
+
+        def one_module(module: str) -> list[SessionResult]:
+            k = free.get()
+            try:
+                return run_module(module, trees[k], servers[k], args)
+            finally:
+                free.put(k)
+
+        with ThreadPoolExecutor(max_workers=len(trees)) as pool:
+            results = [r for rs in pool.map(one_module, args.modules) for r in rs]
     wrongly_listed = mark_equivalents(results, entries)
     text = report(results, wrongly_listed, args)
     (args.out / "report.md").write_text(text, encoding="utf-8")
