@@ -219,3 +219,121 @@ def test_check_plus_tests_counts_what_each_suite_killed() -> None:
     failed = driver.SessionResult("tests", "reference/y.py", note="the baseline fails")
     (line,) = driver.check_plus_tests([theorems, tests, other, failed])
     assert "kill 3/4 = 75.0%" in line
+
+
+def test_a_mutant_runs_only_the_theorems_that_call_its_function() -> None:
+    """Each mutant runs the theorems whose unmutated run called the function it is in, or
+    one defined inside it; a change outside every function, or in one the import calls,
+    runs them all; a function no theorem calls runs none."""
+    from tools.mutate.run_theorems import (
+        IMPORT,
+        changed_lines,
+        function_spans,
+        theorems_to_run,
+    )
+
+    before = """X = 1
+
+
+@decorate
+def f(x):
+    return [y + X for y in x]
+
+
+def g(x):
+    def inner(y):
+        return y * 2
+    return inner(x) - 1
+
+
+def h():
+    return 0
+"""
+    assert function_spans(before) == [(4, 6), (9, 12), (15, 16), (10, 11)]
+    after_f = before.replace("y + X", "y - X")
+    after_inner = before.replace("y * 2", "y * 3")
+    after_g = before.replace("inner(x) - 1", "inner(x) + 1")
+    after_x = before.replace("X = 1", "X = 2")
+    after_h = before.replace("return 0", "return 1")
+    assert changed_lines(before, after_f) == {6}
+    assert changed_lines(before, before.replace("    return 0\n", "")) == {16}
+    ids = ("a", "b", "c")
+    # "a" called f (line 4, where its decorator is), "b" called g and its inner function
+    # (their code objects start at 9 and 10), "c" only inner: a theorem that calls a
+    # nested function is in its outer one too.
+    calls = {"a": {4}, "b": {9, 10}, "c": {10}, IMPORT: {1}}
+    assert theorems_to_run(ids, calls, before, after_f) == ("a",)
+    assert theorems_to_run(ids, calls, before, after_inner) == ("b", "c")
+    assert theorems_to_run(ids, calls, before, after_g) == ("b", "c")
+    assert theorems_to_run(ids, calls, before, after_x) == ids
+    assert theorems_to_run(ids, calls, before, after_h) == ()
+    at_import = {
+        **calls,
+        IMPORT: {1, 15},
+    }  # the import calls h: every theorem may see it
+    assert theorems_to_run(ids, at_import, before, after_h) == ids
+
+
+def test_the_fork_server_runs_a_module_as_python_minus_m_would(tmp_path: Path) -> None:
+    """Its client returns the module's exit status and output; a client that goes (as
+    cosmic-ray's timeout kills it) takes the hanging child with it, and the server answers
+    the next one."""
+    import os
+    import time
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    sock = tmp_path / "s.sock"
+    preload = tmp_path / "preload.txt"
+    preload.write_text("json\n")
+    server = subprocess.Popen(
+        [sys.executable, "-m", "tools.mutate.forkserver", "--serve", f"--socket={sock}"]
+        + [f"--preload={preload}"],
+        cwd=ROOT,
+        env=env,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not sock.exists():
+            assert server.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        client = [
+            sys.executable,
+            "-m",
+            "tools.mutate.forkserver",
+            f"--socket={sock}",
+            "--",
+        ]
+        data = tmp_path / "x.json"
+        data.write_text('{"a": [1, 2]}')
+
+        def run(*argv: str) -> subprocess.CompletedProcess[str]:
+            return subprocess.run(
+                [*client, *argv], cwd=tmp_path, env=env, capture_output=True, text=True,
+                timeout=60, check=False,
+            )  # fmt: skip
+
+        done = run("json.tool", "--compact", "x.json")
+        assert (done.returncode, done.stdout) == (0, '{"a":[1,2]}\n')
+        done = run("json.tool", "missing.json")
+        assert done.returncode != 0 and "missing.json" in done.stdout
+        marker = tmp_path / "child-pid"
+        hang = (
+            f"import os, time; open({str(marker)!r}, 'w').write(str(os.getpid())); "
+            "time.sleep(120)"
+        )
+        hanging = subprocess.Popen(
+            [*client, "timeit", "-n", "1", "-r", "1", hang], cwd=tmp_path, env=env
+        )
+        while not marker.exists() or not marker.read_text():
+            time.sleep(0.05)
+        child = int(marker.read_text())
+        hanging.kill()
+        hanging.wait()
+        start = time.monotonic()
+        done = run("json.tool", "--compact", "x.json")
+        assert done.returncode == 0 and time.monotonic() - start < 30
+        with pytest.raises(ProcessLookupError):
+            os.kill(child, 0)
+    finally:
+        server.terminate()
+        server.wait(timeout=30)

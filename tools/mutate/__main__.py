@@ -195,7 +195,13 @@ def test_command(
     python = (
         [sys.executable, "-m"]
         if server is None
-        else [sys.executable, "-m", "tools.mutate.forkserver", f"--socket={server}", "--"]
+        else [
+            sys.executable,
+            "-m",
+            "tools.mutate.forkserver",
+            f"--socket={server}",
+            "--",
+        ]
     )
     if suite == "theorems":
         if not theorems_for(module):
@@ -268,7 +274,14 @@ def run_session(
 
     resume = args.resume and session.exists()
     reached = args.out / suite / f"{stem}.reached.json"
-    baseline = [*command, f"--reached={reached}"] if suite == "theorems" else command
+    calls = args.out / suite / f"{stem}.calls.json"
+    pristine = args.out / suite / f"{stem}.pristine.py"
+    baseline = command
+    if suite == "theorems":
+        baseline = [*command, f"--reached={reached}", f"--calls={calls}"]
+        # each mutant runs only the theorems that call the function it is in
+        shutil.copy2(tree / module, pristine)
+        per_mutant = [*per_mutant, f"--calls={calls}", f"--pristine={pristine}"]
     start = time.perf_counter()
     done = subprocess.run(
         baseline, cwd=tree, env=env, capture_output=True, text=True, check=False
@@ -675,7 +688,9 @@ def run_module(
 @contextlib.contextmanager
 def fork_server(tree: Path, env: dict[str, str], preload: Path) -> Iterator[Path]:
     """A fork server (:mod:`tools.mutate.forkserver`) for ``tree``; yields its socket."""
-    folder = Path(tempfile.mkdtemp(prefix="rlref-mutate-"))  # a short path: sockets need one
+    folder = Path(
+        tempfile.mkdtemp(prefix="rlref-mutate-")
+    )  # a short path: sockets need one
     socket_path = folder / "server.sock"
     log = (tree.parent / f"forkserver-{tree.name}.log").open("w")
     process = subprocess.Popen(

@@ -97,17 +97,24 @@ def serve(path: Path, preload: list[str]) -> None:
     for name in preload:
         try:
             importlib.import_module(name)
-        except Exception:  # a module that cannot be imported alone: the child will import it
+        except (
+            Exception
+        ):  # a module that cannot be imported alone: the child will import it
             pass
     leaked = sorted(n for n in sys.modules if n.split(".")[0] in PROJECT[:3])
     if leaked:
-        raise SystemExit(f"the server imported the project ({leaked[:5]}): mutants would not be seen")
+        raise SystemExit(
+            f"the server imported the project ({leaked[:5]}): mutants would not be seen"
+        )
     if path.exists():
         path.unlink()
     server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     server.bind(str(path))
     server.listen(8)
-    print(f"forkserver: {len(sys.modules)} modules loaded, listening on {path}", flush=True)
+    print(
+        f"forkserver: {len(sys.modules)} modules loaded, listening on {path}",
+        flush=True,
+    )
     while True:
         conn, _ = server.accept()
         with conn:
@@ -162,7 +169,12 @@ def _handle(conn: socket.socket, server: socket.socket) -> None:
         pass
     _, status = os.waitpid(pid, 0)
     code = os.waitstatus_to_exitcode(status)
-    _send(conn, json.dumps({"code": code, "output": b"".join(output).decode(errors="replace")}).encode())
+    _send(
+        conn,
+        json.dumps(
+            {"code": code, "output": b"".join(output).decode(errors="replace")}
+        ).encode(),
+    )
 
 
 def _run_module(module: str, argv: list[str], cwd: str) -> int:
@@ -174,12 +186,17 @@ def _run_module(module: str, argv: list[str], cwd: str) -> int:
         runpy.run_module(module, run_name="__main__", alter_sys=True)
         code = 0
     except SystemExit as stop:
-        code = stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 1)
+        code = (
+            stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 1)
+        )
     except BaseException:
         traceback.print_exc()
         code = 1
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except ValueError:  # the module closed it (json.tool does)
+            pass
     return code
 
 
@@ -189,7 +206,10 @@ def client(path: Path, module: str, argv: list[str]) -> int:
     conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     conn.connect(str(path))
     with conn:
-        _send(conn, json.dumps({"module": module, "argv": argv, "cwd": os.getcwd()}).encode())
+        _send(
+            conn,
+            json.dumps({"module": module, "argv": argv, "cwd": os.getcwd()}).encode(),
+        )
         reply = _receive(conn)
     if reply is None:
         print("forkserver: the server closed the connection without an answer")
@@ -201,10 +221,14 @@ def client(path: Path, module: str, argv: list[str]) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="forkserver", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="forkserver", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--socket", type=Path, required=True)
     parser.add_argument("--serve", action="store_true", help="be the server")
-    parser.add_argument("--preload", type=Path, help="with --serve: a file of module names")
+    parser.add_argument(
+        "--preload", type=Path, help="with --serve: a file of module names"
+    )
     parser.add_argument("command", nargs=argparse.REMAINDER, help="-- MODULE ARGS...")
     args = parser.parse_args(argv)
     if args.serve:

@@ -10,7 +10,15 @@ it exits 0 when every theorem holds, that is when the mutant survives.
 
 With ``--reached FILE`` (the driver's unmutated baseline run) it also writes, as JSON, the
 first lines of the module's functions that the theorems called: a surviving mutant in a
-function no theorem ever runs is a gap of another kind than one the theorems run past.
+function no theorem ever runs is a gap of another kind than one the theorems run past. With
+``--calls FILE`` it writes the same per theorem.
+
+With ``--calls FILE --pristine FILE`` (each mutant's run) it reads them back, finds the lines
+the mutant changed by comparing the module with its unmutated copy, and runs only the
+theorems that called the function those lines are in (:func:`theorems_to_run`): a theorem
+that never calls a function runs the same with or without the function's mutant, so running
+it only costs time. A change outside every function (a constant, a class body, a default
+evaluated at import) runs every theorem.
 """
 
 from __future__ import annotations
@@ -47,6 +55,16 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FILE",
         help="write the first lines of the functions called",
     )
+    parser.add_argument(
+        "--calls",
+        metavar="FILE",
+        help="with --reached: write them per theorem; else read them (with --pristine)",
+    )
+    parser.add_argument(
+        "--pristine",
+        metavar="FILE",
+        help="the unmutated module, to find what the mutant changed",
+    )
     args = parser.parse_args(argv)
     try:
         return _run(args)
@@ -57,8 +75,16 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    recording = bool(args.reached)
+    at_import: set[int] = set()
+    if (
+        recording
+    ):  # functions the import itself calls: a mutant there can change any theorem
+        sys.setprofile(_recorder(Path(args.module).resolve(), at_import))
     import theory.runner
     from theory import run_theorem
+
+    sys.setprofile(None)
 
     # run_theorem first imports every module of the project, so that a seeded run draws the
     # same examples whatever was imported before (Hypothesis mixes in constants from the
@@ -72,11 +98,30 @@ def _run(args: argparse.Namespace) -> int:
     if not ids:
         print(f"no theorem judges {args.module}")
         return 0
+    if args.calls and not recording:
+        if not args.pristine:
+            raise SystemExit("--calls without --reached needs --pristine")
+        calls = {k: set(v) for k, v in json.loads(Path(args.calls).read_text()).items()}
+        before = Path(args.pristine).read_text(encoding="utf-8")
+        after = Path(args.module).read_text(encoding="utf-8")
+        chosen = theorems_to_run(ids, calls, before, after)
+        if not chosen:
+            print(
+                f"SURVIVED: none of the {len(ids)} theorems of {args.module} calls the mutated function"
+            )
+            return 0
+        ids = chosen
     reached: set[int] = set()
-    if args.reached:
-        sys.setprofile(_recorder(Path(args.module).resolve(), reached))
+    by_theorem: dict[str, list[int]] = {IMPORT: sorted(at_import)}
     start = time.perf_counter()
     for theorem_id in ids:
+        if recording:
+            # A function cached by an earlier theorem is one this theorem also depends on,
+            # without calling it: empty the project's caches, so that each theorem calls
+            # what it needs.
+            _clear_project_caches()
+            called: set[int] = set()
+            sys.setprofile(_recorder(Path(args.module).resolve(), called))
         result = run_theorem(
             theorem_id,
             max_examples=args.examples,
@@ -91,13 +136,89 @@ def _run(args: argparse.Namespace) -> int:
                 f"KILLED by {theorem_id} ({kind} after {result.examples} examples): {result.error}"
             )
             return 1
+        if recording:
+            sys.setprofile(None)
+            reached |= called
+            by_theorem[theorem_id] = sorted(called)
     sys.setprofile(None)
     if args.reached:
         Path(args.reached).write_text(json.dumps(sorted(reached)) + "\n")
+    if args.reached and args.calls:
+        Path(args.calls).write_text(json.dumps(by_theorem, indent=1) + "\n")
     print(
         f"SURVIVED {len(ids)} theorems ({', '.join(ids)}) in {time.perf_counter() - start:.1f} s"
     )
     return 0
+
+
+#: The key, in the ``--calls`` file, of the functions that importing the project calls.
+IMPORT = "<import>"
+
+
+def _clear_project_caches() -> None:
+    """``cache_clear()`` every ``functools`` cache of a function of the project."""
+    import functools
+    import gc
+
+    for obj in gc.get_objects():
+        if isinstance(obj, functools._lru_cache_wrapper) and str(
+            getattr(obj, "__module__", "")
+        ).startswith(("reference", "theory", "tests")):
+            obj.cache_clear()
+
+
+def changed_lines(before: str, after: str) -> set[int]:
+    """The lines of ``before`` (from 1) that ``after`` replaces or deletes, or inserts text at."""
+    import difflib
+
+    changed: set[int] = set()
+    matcher = difflib.SequenceMatcher(
+        a=before.splitlines(), b=after.splitlines(), autojunk=False
+    )
+    for tag, i1, i2, _j1, _j2 in matcher.get_opcodes():
+        if tag != "equal":
+            changed.update(range(i1 + 1, max(i2, i1 + 1) + 1))
+    return changed
+
+
+def function_spans(source: str) -> list[tuple[int, int]]:
+    """(first line, last line) of every function of ``source``, nested ones and lambdas too.
+
+    The first line is that of the first decorator: it is the ``co_firstlineno`` of the
+    function's code object, which the profile records."""
+    import ast
+
+    spans = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+            decorators = getattr(node, "decorator_list", [])
+            first = min([node.lineno, *(d.lineno for d in decorators)])
+            spans.append((first, node.end_lineno or node.lineno))
+    return spans
+
+
+def theorems_to_run(
+    ids: tuple[str, ...], calls: dict[str, set[int]], before: str, after: str
+) -> tuple[str, ...]:
+    """The theorems of ``ids`` that can see the mutant ``after`` of ``before``.
+
+    For each changed line, the innermost function around it; a theorem can see the change
+    if, unmutated, it called that function or a function defined inside it (their code
+    objects' first lines are in its span). A change outside every function: all of them."""
+    spans = function_spans(before)
+    needed: list[tuple[int, int]] = []
+    for line in changed_lines(before, after):
+        around = [s for s in spans if s[0] <= line <= s[1]]
+        if not around:
+            return ids
+        needed.append(min(around, key=lambda s: s[1] - s[0]))
+    if any(a <= first <= b for a, b in needed for first in calls.get(IMPORT, ())):
+        return ids
+    return tuple(
+        t
+        for t in ids
+        if any(a <= first <= b for a, b in needed for first in calls.get(t, ()))
+    )
 
 
 def _recorder(path: Path, reached: set[int]) -> Any:
