@@ -23,6 +23,9 @@ How it stays affordable on two shared cores:
   module it mutated; each mutant runs only what judges its module;
 - the theorems run with 20 examples, a fixed seed, no shrinking and a 10 s limit each (a
   mutant that loops fails at the limit); pytest runs with ``-x`` and a fixed Hypothesis seed;
+- each mutant runs only the theorems, and the tests, whose unmutated run called the function
+  the mutant is in (:func:`tools.mutate.run_theorems.theorems_to_run`,
+  :mod:`tools.mutate.pytest_calls`): the others would run exactly as without it;
 - each mutant's command is run by a fork server that has imported numpy, scipy, Hypothesis
   and the rest once (:mod:`tools.mutate.forkserver`): a mutant costs its theorems and the
   import of the project, not 1.3 s of libraries; ``--jobs 2`` runs two modules at once;
@@ -43,6 +46,8 @@ Options (``make mutate`` passes the ``MUTATE_*`` variables of the same names)::
   --time-limit S       MUTATE_TIME_LIMIT  seconds per theorem (default 10)
   --jobs N             MUTATE_JOBS        modules run at once, each in a copy of its own (default 1)
   --no-forkserver                         start a fresh Python for each mutant (slower; to compare)
+  --no-selection                          each mutant runs all its module's theorems or tests, not
+                                          only those that call the mutated function (to compare)
   --out DIR                               sessions, configs and reports (default build/mutate)
   --resume                                go on with the sessions of an interrupted run (of
                                           the same source: mutants are positions in it)
@@ -277,11 +282,21 @@ def run_session(
     calls = args.out / suite / f"{stem}.calls.json"
     pristine = args.out / suite / f"{stem}.pristine.py"
     baseline = command
-    if suite == "theorems":
+    if not args.select:
+        baseline = (
+            [*command, f"--reached={reached}"] if suite == "theorems" else command
+        )
+    elif suite == "theorems":
         baseline = [*command, f"--reached={reached}", f"--calls={calls}"]
         # each mutant runs only the theorems that call the function it is in
         shutil.copy2(tree / module, pristine)
         per_mutant = [*per_mutant, f"--calls={calls}", f"--pristine={pristine}"]
+    else:  # the same for the tests (tools.mutate.pytest_calls)
+        plugin = ["-p", "tools.mutate.pytest_calls", f"--mutate-module={module}"]
+        plugin.append(f"--mutate-calls={calls}")
+        baseline = [*command, *plugin, "--mutate-record"]
+        shutil.copy2(tree / module, pristine)
+        per_mutant = [*per_mutant, *plugin, f"--mutate-pristine={pristine}"]
     start = time.perf_counter()
     done = subprocess.run(
         baseline, cwd=tree, env=env, capture_output=True, text=True, check=False
@@ -758,6 +773,9 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--jobs", type=int, default=env("MUTATE_JOBS") or "1")
     parser.add_argument(
         "--no-forkserver", dest="forkserver", action="store_false", default=True
+    )
+    parser.add_argument(
+        "--no-selection", dest="select", action="store_false", default=True
     )
     parser.add_argument(
         "--after-theorems",

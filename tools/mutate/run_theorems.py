@@ -101,7 +101,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.calls and not recording:
         if not args.pristine:
             raise SystemExit("--calls without --reached needs --pristine")
-        calls = {k: set(v) for k, v in json.loads(Path(args.calls).read_text()).items()}
+        recorded = json.loads(Path(args.calls).read_text())
+        calls = {k: set(v) for k, v in recorded.items() if k != SECONDS}
         before = Path(args.pristine).read_text(encoding="utf-8")
         after = Path(args.module).read_text(encoding="utf-8")
         chosen = theorems_to_run(ids, calls, before, after)
@@ -110,9 +111,11 @@ def _run(args: argparse.Namespace) -> int:
                 f"SURVIVED: none of the {len(ids)} theorems of {args.module} calls the mutated function"
             )
             return 0
-        ids = chosen
+        # the cheapest first: a mutant is killed by the first theorem that fails
+        seconds = recorded.get(SECONDS, {})
+        ids = tuple(sorted(chosen, key=lambda t: seconds.get(t, 0.0)))
     reached: set[int] = set()
-    by_theorem: dict[str, list[int]] = {IMPORT: sorted(at_import)}
+    by_theorem: dict[str, Any] = {IMPORT: sorted(at_import), SECONDS: {}}
     start = time.perf_counter()
     for theorem_id in ids:
         if recording:
@@ -122,6 +125,7 @@ def _run(args: argparse.Namespace) -> int:
             _clear_project_caches()
             called: set[int] = set()
             sys.setprofile(_recorder(Path(args.module).resolve(), called))
+            began = time.perf_counter()
         result = run_theorem(
             theorem_id,
             max_examples=args.examples,
@@ -140,6 +144,7 @@ def _run(args: argparse.Namespace) -> int:
             sys.setprofile(None)
             reached |= called
             by_theorem[theorem_id] = sorted(called)
+            by_theorem[SECONDS][theorem_id] = time.perf_counter() - began
     sys.setprofile(None)
     if args.reached:
         Path(args.reached).write_text(json.dumps(sorted(reached)) + "\n")
@@ -153,6 +158,8 @@ def _run(args: argparse.Namespace) -> int:
 
 #: The key, in the ``--calls`` file, of the functions that importing the project calls.
 IMPORT = "<import>"
+#: The key, in the ``--calls`` file, of the seconds each theorem took (mutants run the cheapest first).
+SECONDS = "<seconds>"
 
 
 def _clear_project_caches() -> None:

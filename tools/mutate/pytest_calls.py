@@ -1,0 +1,145 @@
+"""A pytest plugin for ``make mutate``'s tests suite: each mutant runs the tests that can see it.
+
+``pytest -p tools.mutate.pytest_calls --mutate-module=reference/td.py --mutate-calls=FILE``
+records, in the driver's unmutated baseline run, which functions of the module each test
+called (``--mutate-record``), as :mod:`tools.mutate.run_theorems` does for the theorems:
+
+- while a test file is imported at collection, under the key of the file;
+- while a test's fixtures are set up, apart from its own run: a module- or session-scoped
+  fixture is set up for the first of its tests only, and the others use what it made;
+- while a test runs, under the test's node id, the project's caches emptied first.
+
+With ``--mutate-pristine=FILE`` (each mutant's run) it reads them back and deselects every
+test that cannot see the mutant: one that did not call the function the changed lines are
+in, unless its file's import or some fixture of its file did (then the whole file runs).
+A change outside every function, or in one that the collection which imported the module
+called, runs every test. When no test is left, the run passes: the
+mutant survives, since nothing that judges the module runs its code.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Generator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from .run_theorems import IMPORT, _clear_project_caches, _recorder, theorems_to_run
+
+SETUP = "<setup>"
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    group = parser.getgroup("mutate", "make mutate's test selection")
+    group.addoption("--mutate-module", help="the module mutated, e.g. reference/td.py")
+    group.addoption("--mutate-calls", help="the calls file (written or read)")
+    group.addoption("--mutate-record", action="store_true", help="write the calls file")
+    group.addoption("--mutate-pristine", help="the unmutated module: select the tests")
+
+
+class _Recorder:
+    def __init__(self, module: Path, out: Path) -> None:
+        self.module = module
+        self.out = out
+        self.calls: dict[str, set[int]] = {}
+
+    def _record(self, key: str) -> None:
+        _clear_project_caches()
+        sys.setprofile(_recorder(self.module, self.calls.setdefault(key, set())))
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_make_collect_report(
+        self, collector: pytest.Collector
+    ) -> Generator[None]:
+        if isinstance(collector, pytest.Module):
+            self._record(_file(collector.nodeid))
+        yield
+        sys.setprofile(None)
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_setup(self, item: pytest.Item) -> Generator[None]:
+        self._record(_file(item.nodeid) + SETUP)
+        yield
+        sys.setprofile(None)
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_call(self, item: pytest.Item) -> Generator[None]:
+        self._record(item.nodeid)
+        yield
+        sys.setprofile(None)
+
+    def pytest_sessionfinish(self) -> None:
+        self.out.write_text(
+            json.dumps({k: sorted(v) for k, v in self.calls.items()}, indent=1) + "\n"
+        )
+
+
+class _Selector:
+    def __init__(self, module: Path, calls: Path, pristine: Path) -> None:
+        self.module = module
+        self.calls = {k: set(v) for k, v in json.loads(calls.read_text()).items()}
+        self.pristine = pristine
+        self.emptied = False
+
+    def pytest_collection_modifyitems(
+        self, config: pytest.Config, items: list[pytest.Item]
+    ) -> None:
+        before = self.pristine.read_text(encoding="utf-8")
+        after = self.module.read_text(encoding="utf-8")
+        everything = "<every test>"
+        # the same selection as the theorems', with a test's file counting as the test
+        keys = (everything, *self.calls)
+        # The collection that imported the module (its body, line 1, ran there) also ran
+        # whatever the import calls, on which every test depends: like the theorems'
+        # import, a function it called runs every test.
+        at_import = set().union(
+            *(v for k, v in self.calls.items() if "::" not in k and 1 in v)
+        )
+        probe = {**self.calls, everything: set(), IMPORT: at_import}
+        seeing = set(theorems_to_run(keys, probe, before, after))
+        if everything in seeing:  # a change outside every function: all of them
+            return
+        whole_files = {
+            k.removesuffix(SETUP) for k in seeing if k.endswith(SETUP) or "::" not in k
+        }
+        keep = [
+            i for i in items if i.nodeid in seeing or _file(i.nodeid) in whole_files
+        ]
+        dropped = [i for i in items if i not in keep]
+        if dropped:
+            config.hook.pytest_deselected(items=dropped)
+            items[:] = keep
+        self.emptied = not keep
+
+    @pytest.hookimpl(trylast=True)
+    def pytest_sessionfinish(self, session: pytest.Session, exitstatus: int) -> None:
+        if self.emptied and exitstatus == pytest.ExitCode.NO_TESTS_COLLECTED:
+            print("\nSURVIVED: no test of the module calls the mutated function")
+            session.exitstatus = pytest.ExitCode.OK
+
+
+def _file(nodeid: str) -> str:
+    return nodeid.split("::", 1)[0]
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    module = config.getoption("--mutate-module")
+    calls = config.getoption("--mutate-calls")
+    if not module or not calls:
+        return
+    path = Path(module).resolve()
+    plugin: Any
+    if config.getoption("--mutate-record"):
+        plugin = _Recorder(path, Path(calls))
+    elif config.getoption("--mutate-pristine"):
+        plugin = _Selector(
+            path, Path(calls), Path(config.getoption("--mutate-pristine"))
+        )
+    else:
+        raise pytest.UsageError(
+            "--mutate-calls needs --mutate-record or --mutate-pristine"
+        )
+    config.pluginmanager.register(plugin, "mutate-calls")
