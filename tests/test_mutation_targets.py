@@ -337,3 +337,53 @@ def test_the_fork_server_runs_a_module_as_python_minus_m_would(tmp_path: Path) -
     finally:
         server.terminate()
         server.wait(timeout=30)
+
+
+def test_recheck_makes_only_the_survivors_and_errors_pending_again(
+    tmp_path: Path,
+) -> None:
+    import sqlite3
+
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import (
+        MutationSpec,
+        TestOutcome,
+        WorkerOutcome,
+        WorkItem,
+        WorkResult,
+    )
+
+    session = tmp_path / "s.sqlite"
+    outcomes = {
+        "killed": (WorkerOutcome.NORMAL, TestOutcome.KILLED),
+        "survived": (WorkerOutcome.NORMAL, TestOutcome.SURVIVED),
+        "incompetent": (WorkerOutcome.NORMAL, TestOutcome.INCOMPETENT),
+        "skipped": (WorkerOutcome.SKIPPED, None),
+        "exception": (WorkerOutcome.EXCEPTION, TestOutcome.INCOMPETENT),
+    }
+    with use_db(str(session), WorkDB.Mode.create) as db:
+        for i, (job, (worker, test)) in enumerate(outcomes.items()):
+            spec = MutationSpec(
+                Path("reference/x.py"), "core/NumberReplacer", i, (1, 0), (1, 1)
+            )
+            db.add_work_item(WorkItem(mutations=(spec,), job_id=job))
+            db.set_result(
+                job, WorkResult(worker_outcome=worker, test_outcome=test, output="")
+            )
+        db.add_work_item(
+            WorkItem(
+                mutations=(
+                    MutationSpec(Path("reference/x.py"), "core/X", 9, (1, 0), (1, 1)),
+                ),
+                job_id="pending",
+            )
+        )
+    assert driver.recheck(session) == 3
+    with use_db(str(session), WorkDB.Mode.open) as db:
+        pending = sorted(item.job_id for item in db.pending_work_items)
+    assert pending == ["exception", "incompetent", "pending", "survived"]
+    with sqlite3.connect(
+        session
+    ) as raw:  # the killed and the skipped keep their results
+        kept = sorted(r[0] for r in raw.execute("SELECT job_id FROM work_results"))
+    assert kept == ["killed", "skipped"]

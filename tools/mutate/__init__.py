@@ -4,5 +4,5 @@
 - :mod:`tools.mutate.run_theorems`: the per-mutant test command of the theorem suite;
 - ``__main__``: the driver (sessions per module and suite, sampling, the report);
 - ``cosmic-ray.toml``: the base configuration (which operators are left out, and why);
-- ``equivalent.toml``: the equivalent mutants, each with its reason.
+- ``equivalent/<module>.toml``: the equivalent mutants, each with its reason.
 """

@@ -11,7 +11,7 @@ passes. This driver runs two suites against the same mutants, separately:
   at the first failure;
 
 and prints, per module and suite, how many mutants were killed, the survivors (as diffs),
-the equivalent mutants (``tools/mutate/equivalent.toml``, each with its reason) and the kill
+the equivalent mutants (``tools/mutate/equivalent/<module>.toml``, each with its reason) and the kill
 rate of the non-equivalent ones; ``build/mutate/report.md`` and ``report.json`` keep them.
 For the theorems, survivors in functions that no theorem of the module ever calls (found by
 profiling the unmutated run) are listed apart, with the kill rate in the code they do call:
@@ -51,6 +51,8 @@ Options (``make mutate`` passes the ``MUTATE_*`` variables of the same names)::
   --out DIR                               sessions, configs and reports (default build/mutate)
   --resume                                go on with the sessions of an interrupted run (of
                                           the same source: mutants are positions in it)
+  --recheck-survivors                     with --resume: run again only what survived (or
+                                          failed to run), after new theorems or tests
   --after-theorems     MUTATE_AFTER_THEOREMS  the tests run only the mutants the theorems did
                                           not kill, and the report adds what both kill together
 """
@@ -357,6 +359,8 @@ def run_session(
                             worker_outcome=WorkerOutcome.SKIPPED,
                         ),
                     )
+    if resume and args.recheck_survivors:
+        recheck(session)
     with use_db(str(session), WorkDB.Mode.open) as db:
         todo = len(db.pending_work_items)
     print(
@@ -373,6 +377,22 @@ def run_session(
     clock.write_text(f"{result.seconds}\n")
     result.mutants = collect(session, tree)
     return result
+
+
+def recheck(session: Path) -> int:
+    """Make the survivors (and errors) of a session pending again; how many there were.
+
+    For ``--resume --recheck-survivors``: after new theorems or tests, only what survived
+    runs again, since a mutant that was killed stays killed while nothing that judged it is
+    taken away. The module must be the one the session mutated (mutants are positions)."""
+    import sqlite3
+
+    with contextlib.closing(sqlite3.connect(session)) as db, db:
+        done = db.execute(
+            "DELETE FROM work_results WHERE worker_outcome != 'SKIPPED' AND "
+            "(worker_outcome != 'NORMAL' OR test_outcome != 'KILLED')"
+        )
+        return done.rowcount
 
 
 def choose(
@@ -491,13 +511,18 @@ def verdict(output: str) -> str:
 
 
 # ------------------------------------------------------------------------------ equivalents
-def load_equivalents(path: Path = HERE / "equivalent.toml") -> list[dict[str, str]]:
-    entries = tomllib.loads(path.read_text(encoding="utf-8")).get("equivalent", [])
-    for entry in entries:
-        missing = {"module", "original", "mutated", "reason"} - set(entry)
-        if missing:
-            raise SystemExit(f"{path}: an entry lacks {sorted(missing)}: {entry}")
-    return list(entries)
+def load_equivalents(folder: Path = HERE / "equivalent") -> list[dict[str, str]]:
+    """The entries of ``tools/mutate/equivalent/*.toml`` (one file per module)."""
+    entries = []
+    for path in sorted(folder.glob("*.toml")):
+        for entry in tomllib.loads(path.read_text(encoding="utf-8")).get(
+            "equivalent", []
+        ):
+            missing = {"module", "original", "mutated", "reason"} - set(entry)
+            if missing:
+                raise SystemExit(f"{path}: an entry lacks {sorted(missing)}: {entry}")
+            entries.append(entry)
+    return entries
 
 
 def mark_equivalents(
@@ -638,14 +663,14 @@ def report(
         if m.reason
     }
     if equivalent:
-        lines += ["", "## Equivalent mutants (tools/mutate/equivalent.toml)", ""]
+        lines += ["", "## Equivalent mutants (tools/mutate/equivalent/)", ""]
         lines += [
             describe(m) + f"\n      because {m.reason}" for m in equivalent.values()
         ]
     if wrongly_listed:
         lines += [
             "",
-            "## Listed as equivalent, but killed: fix tools/mutate/equivalent.toml",
+            "## Listed as equivalent, but killed: fix tools/mutate/equivalent/",
             "",
         ]
         lines += [describe(m) + f"\n      killed: {m.output}" for m in wrongly_listed]
@@ -770,6 +795,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "mutate")
     parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--recheck-survivors", action="store_true")
     parser.add_argument("--jobs", type=int, default=env("MUTATE_JOBS") or "1")
     parser.add_argument(
         "--no-forkserver", dest="forkserver", action="store_false", default=True
@@ -791,6 +817,8 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     unknown = [m for m in args.modules if m not in known]
     if unknown:
         parser.error(f"not modules of reference/: {unknown}; they are {known}")
+    if args.recheck_survivors and not args.resume:
+        parser.error("--recheck-survivors goes with --resume")
     if args.jobs < 1:
         parser.error("--jobs must be at least 1")
     if args.sample is not None and not args.sample > 0:
