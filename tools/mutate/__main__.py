@@ -505,7 +505,7 @@ def verdict(output: str) -> str:
     if output == "timeout":
         return "cosmic-ray's timeout"
     for line in output.splitlines():
-        if line.startswith(("KILLED by", "FAILED ", "ERROR ")):
+        if line.startswith(("KILLED by", "FAILED ", "ERROR ", "SURVIVED: ")):
             return line[:300]
     return ""
 
