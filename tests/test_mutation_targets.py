@@ -9,6 +9,7 @@ the theorem command once, on the unmutated reference).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import re
@@ -387,3 +388,32 @@ def test_recheck_makes_only_the_survivors_and_errors_pending_again(
     ) as raw:  # the killed and the skipped keep their results
         kept = sorted(r[0] for r in raw.execute("SELECT job_id FROM work_results"))
     assert kept == ["killed", "skipped"]
+
+
+def test_a_fork_server_whose_driver_is_gone_stops(tmp_path: Path) -> None:
+    """A driver killed mid-run leaves no server behind: the server notices its parent went."""
+    import os
+    import time
+
+    sock = tmp_path / "s.sock"
+    pid_file = tmp_path / "pid"
+    # the shell is the server's parent, and exits once the server is listening
+    script = (
+        f"{sys.executable} -m tools.mutate.forkserver --serve --socket={sock} & "
+        f"echo $! > {pid_file}; while [ ! -S {sock} ]; do sleep 0.05; done"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    subprocess.run(["sh", "-c", script], cwd=ROOT, env=env, timeout=60, check=True)
+    pid = int(pid_file.read_text())
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return
+        # the server is a child of whoever adopted it: reap it if that is this process
+        with contextlib.suppress(ChildProcessError):
+            os.waitpid(pid, os.WNOHANG)
+        time.sleep(0.2)
+    os.kill(pid, 9)
+    raise AssertionError("the fork server outlived its driver by 30 s")

@@ -115,8 +115,16 @@ def serve(path: Path, preload: list[str]) -> None:
         f"forkserver: {len(sys.modules)} modules loaded, listening on {path}",
         flush=True,
     )
+    parent = os.getppid()
+    server.settimeout(5.0)
     while True:
-        conn, _ = server.accept()
+        try:
+            conn, _ = server.accept()
+        except TimeoutError:
+            if os.getppid() != parent:  # the driver is gone (killed): so is its server
+                return
+            continue
+        conn.settimeout(None)
         with conn:
             try:
                 _handle(conn, server)
