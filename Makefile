@@ -81,13 +81,13 @@ seeds: $(STAMP)
 	echo "make seeds: $(SEEDS) seeds, no failure"
 
 # Mutation testing of reference/ with cosmic-ray, against the theorems and against the tests
-# (a full run takes days on two cores; not part of `make test`). A subset, e.g.:
+# (not part of `make test`; see README.md for what a run costs). A subset, e.g.:
 #   make mutate MUTATE_MODULES="reference/bellman.py reference/exploration.py" MUTATE_SAMPLE=30
 # Variables: MUTATE_MODULES, MUTATE_SUITES (theorems tests), MUTATE_SAMPLE (a count or a
 # fraction per module), MUTATE_SEED, MUTATE_EXAMPLES, MUTATE_TIME_LIMIT, MUTATE_AFTER_THEOREMS
 # (1: the tests run only what the theorems left alive), MUTATE_JOBS (modules run at once, e.g. 2);
-# MUTATE_ARGS=--resume goes on with an
-# interrupted run. The report: build/mutate/report.md (see tools/mutate).
+# MUTATE_ARGS=--resume goes on with an interrupted run ("--resume --recheck-survivors": only
+# what survived runs again). The report: build/mutate/report.md (see tools/mutate).
 MUTATE_ARGS ?=
 mutate: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[mutate]"
