@@ -417,3 +417,17 @@ def test_a_fork_server_whose_driver_is_gone_stops(tmp_path: Path) -> None:
         time.sleep(0.2)
     os.kill(pid, 9)
     raise AssertionError("the fork server outlived its driver by 30 s")
+
+
+def test_unreached_scopes_are_the_top_level_definitions_no_call_is_in(
+    tmp_path: Path,
+) -> None:
+    module = tmp_path / "m.py"
+    module.write_text(
+        "def f():\n    return 1\n\n\nclass C:\n    def g(self):\n        return 2\n"
+    )
+    reached = tmp_path / "reached.json"
+    reached.write_text("[6]")  # C.g was called (its first line), f was not
+    assert driver.unreached_scopes(module, reached) == ["f"]
+    reached.write_text("[1, 6]")
+    assert driver.unreached_scopes(module, reached) == []

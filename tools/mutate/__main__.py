@@ -53,6 +53,8 @@ Options (``make mutate`` passes the ``MUTATE_*`` variables of the same names)::
                                           the same source: mutants are positions in it)
   --recheck-survivors                     with --resume: run again only what survived (or
                                           failed to run), after new theorems or tests
+  --report-only                           run nothing: the report of what the sessions in --out
+                                          recorded (an interrupted module's pending mutants apart)
   --after-theorems     MUTATE_AFTER_THEOREMS  the tests run only the mutants the theorems did
                                           not kill, and the report adds what both kill together
 """
@@ -281,6 +283,18 @@ def run_session(
 
     resume = args.resume and session.exists()
     reached = args.out / suite / f"{stem}.reached.json"
+    if args.report_only:  # what earlier runs recorded, nothing run
+        if not session.exists():
+            result.note = "not run yet"
+            return result
+        if suite == "theorems" and reached.exists():
+            result.unreached = unreached_scopes(tree / module, reached)
+        clock = session.with_suffix(".seconds")
+        result.seconds = float(clock.read_text()) if clock.exists() else 0.0
+        result.mutants = collect(session, tree)
+        if any(m.outcome == "pending" for m in result.mutants):
+            result.note = "the run of this module was interrupted: its pending mutants are not counted"
+        return result
     calls = args.out / suite / f"{stem}.calls.json"
     pristine = args.out / suite / f"{stem}.pristine.py"
     baseline = command
@@ -308,11 +322,7 @@ def run_session(
         result.note = f"the unmutated baseline fails, so its mutants say nothing:\n{done.stdout[-2000:]}"
         return result
     if suite == "theorems":
-        first_lines = json.loads(reached.read_text())
-        scopes = top_level_scopes((tree / module).read_text(encoding="utf-8"))
-        result.unreached = [
-            n for a, b, n in scopes if not any(a <= line <= b for line in first_lines)
-        ]
+        result.unreached = unreached_scopes(tree / module, reached)
 
     config = load_config(str(HERE / "cosmic-ray.toml"))
     config["module-path"] = module
@@ -393,6 +403,14 @@ def recheck(session: Path) -> int:
             "(worker_outcome != 'NORMAL' OR test_outcome != 'KILLED')"
         )
         return done.rowcount
+
+
+def unreached_scopes(path: Path, reached: Path) -> list[str]:
+    """The top-level functions and classes of ``path`` that none of the calls recorded in
+    ``reached`` (first lines of the functions the theorems called) is in."""
+    first_lines = json.loads(reached.read_text())
+    scopes = top_level_scopes(path.read_text(encoding="utf-8"))
+    return [n for a, b, n in scopes if not any(a <= line <= b for line in first_lines)]
 
 
 def choose(
@@ -796,6 +814,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "mutate")
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--recheck-survivors", action="store_true")
+    parser.add_argument("--report-only", action="store_true")
     parser.add_argument("--jobs", type=int, default=env("MUTATE_JOBS") or "1")
     parser.add_argument(
         "--no-forkserver", dest="forkserver", action="store_false", default=True
@@ -838,10 +857,11 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     # One copy of the project per job: cosmic-ray mutates files in place, so two sessions
     # in one copy would see each other's mutants.
-    trees = [tree] + [copy_project(out, f"tree{k}") for k in range(1, args.jobs)]
+    jobs = 1 if args.report_only else args.jobs
+    trees = [tree] + [copy_project(out, f"tree{k}") for k in range(1, jobs)]
     with contextlib.ExitStack() as stack:
         servers: list[Path | None] = [None] * len(trees)
-        if args.forkserver:
+        if args.forkserver and not args.report_only:
             preload = out / "preload.txt"
             preload.write_text(
                 "\n".join(third_party_modules(tree, environment(tree))) + "\n"
