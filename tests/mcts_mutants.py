@@ -12,7 +12,7 @@ import copy
 import functools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 from unittest import mock
 
@@ -342,4 +342,74 @@ optimal_actions_strict = edited(
     ref.optimal_actions,
     "return tuple(a for a, v in values.items() if v >= best - tol)",
     "return tuple(a for a, v in values.items() if v > best - tol)",
+)
+
+
+# ---------------------------------------------------------------- MDPs as games, judging a player
+@dataclass(frozen=True)
+class MDPGameUndiscounted(ref.MDPGame):
+    """BUG: the discount so far never multiplied by gamma, so the payoff is the undiscounted
+    return sum_t R(s_t, a_t)."""
+
+    next_state = edited(
+        ref.MDPGame.next_state, "discount * self.mdp.gamma,", "discount,"
+    )
+
+
+#: BUG: the best reply for the opponent's worst: max for min over the replies.
+worst_case_best_reply = edited(
+    ref.worst_case,
+    "out = (min(v for v, _ in below), sum(n for _, n in below))",
+    "out = (max(v for v, _ in below), sum(n for _, n in below))",
+)
+#: BUG: one perfect opponent (the first optimal reply) standing in for every perfect one.
+worst_cases_one_perfect = edited(
+    ref.worst_cases,
+    '"perfect": lambda s: optimal_actions(game, s, table)}',
+    '"perfect": lambda s: optimal_actions(game, s, table)[:1]}',
+)
+#: BUG: a position reached by two move orders listed twice (no set of the positions seen).
+reachable_states_twice = edited(ref.reachable_states, "if c not in seen:", "if True:")
+
+#: BUG (a survivor of make mutate): a stored upper bound ends the search only when it equals
+#: alpha, not when it is below it; then it narrows beta under alpha, and the empty window
+#: returns a "bound" on the wrong side.
+negamax_upper_bound_only_at_alpha = edited(
+    ref.negamax,
+    "or (flag == _UPPER and v <= alpha)",
+    "or (flag == _UPPER and v == alpha)",
+)
+
+
+@dataclass(frozen=True)
+class ConnectFourRenderPower(ref.ConnectFour):
+    """BUG (a survivor of make mutate): render reads the cell r ** cols + c for r * cols + c."""
+
+    render = edited(
+        ref.games._Board.render, "s[r * self.cols + c]", "s[r ** self.cols + c]"
+    )
+
+
+@dataclass(frozen=True)
+class ConnectFourThreePlayers(ref.ConnectFour):
+    """BUG (a survivor of make mutate): the boards' n_players defaults to 3."""
+
+    n_players: int = field(default=3, init=False)
+
+
+#: BUG (a survivor of make mutate): the leaf's value, to the player to move there, backed up
+#: as the payoff to player 0 whoever is to move (player >= 0 for player == 0).
+puct_leaf_value_unsigned = _search_with(
+    "puct_search",
+    _payoff_to_player0=edited(
+        reference.mcts._payoff_to_player0,
+        "return v if player == 0 else -v",
+        "return v if player >= 0 else -v",
+    ),
+)
+
+#: BUG (a survivor of make mutate): u - len(actions) for u * len(actions), so the rollout
+#: always plays the same move (actions[-(k - 1)]), no random move at all.
+random_rollout_fixed_move = edited(
+    ref.random_rollout, "rng.random() * len(actions)", "rng.random() - len(actions)"
 )

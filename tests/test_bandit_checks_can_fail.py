@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from mutant_harness import assert_caught, theorems_of
+from mutant_harness import assert_caught, edited, theorems_of
 
 import reference as ref
 from reference import BanditState
@@ -63,6 +63,15 @@ def ucb_scores_first_t_for_all_rows(
 ) -> np.ndarray:
     """BUG: a batch scored with the first row's t for every row."""
     return ref.ucb_scores(q, counts, np.asarray(t).ravel()[0], c)
+
+
+#: BUG (a mutant that survived the theorems, issue 16): every arm scored Q + c sqrt(ln t / N),
+#: also an untried one, whose score is then NaN where c = 0 or t = 1 (0 * inf, 0 / 0).
+ucb_scores_untried_by_formula = edited(
+    ref.ucb_scores,
+    "np.where(n > 0, arr + bonus, np.inf)",
+    "np.where(n >= 0, arr + bonus, np.inf)",
+)
 
 
 def hoeffding_without_range(
@@ -248,6 +257,27 @@ class EpsilonGreedyFirstMaximizer(ref.EpsilonGreedy):
         )
 
 
+# ---------------------------------------------------------------- Thompson sampling
+@dataclass(frozen=True)
+class ThompsonGaussianShifted(ref.ThompsonGaussian):
+    """BUG (a mutant that survived the theorems, issue 16): theta = m + sqrt(v) + z, the
+    posterior's standard deviation added to its mean instead of scaling the noise."""
+
+    select = edited(
+        ref.ThompsonGaussian.select, "m + np.sqrt(v) * rng", "m + np.sqrt(v) + rng"
+    )
+
+
+#: BUG (mutants that survived the theorems, issue 16): the best mean of each row taken
+#: without keepdims, or the gaps summed over the rows, so a batch of bandits is mixed up.
+ucb1_regret_bound_no_keepdims = edited(
+    ref.ucb1_regret_bound, "keepdims=True", "keepdims=False"
+)
+ucb1_regret_bound_sum_over_rows = edited(
+    ref.ucb1_regret_bound, "gaps.sum(axis=-1)", "gaps.sum(axis=-0)"
+)
+
+
 # ---------------------------------------------------------------- the normal posterior
 def gaussian_posterior_precision_subtracted(
     mean0: Any, var0: Any, noise_var: Any, total: Any, count: Any
@@ -362,6 +392,13 @@ def inverse_schedule_off_by_one(scale: float = 1.0, offset: float = 1.0) -> Any:
     return OffByOne(float(scale), float(offset))
 
 
+#: BUG (a mutant that survived the theorems, issue 16): the default scale 2, so that
+#: inverse_schedule() is min(1, 2 / (t + 1)) and not Robbins-Monro's 1 / (t + 1).
+inverse_schedule_default_scale_two = edited(
+    ref.inverse_schedule, "scale: float = 1.0", "scale: float = 2.0"
+)
+
+
 def constant_schedule_decays(value: float) -> Any:
     """BUG: a "constant" schedule that halves after the first step."""
     return ref.linear_schedule(value, value / 2, 1)
@@ -411,6 +448,11 @@ MUTANTS = [
     ),
     (
         "step-size-schedules",
+        "default scale 2",
+        {"inverse_schedule": inverse_schedule_default_scale_two},
+    ),
+    (
+        "step-size-schedules",
         "constant decays",
         {"constant_schedule": constant_schedule_decays},
     ),
@@ -448,6 +490,11 @@ MUTANTS = [
     ("ucb-radius", "default c = 2", {"ucb_scores": ucb_scores_default_c_two}),
     (
         "ucb-radius",
+        "untried arm scored by the formula",
+        {"ucb_scores": ucb_scores_untried_by_formula},
+    ),
+    (
+        "ucb-radius",
         "one t for the batch",
         {"ucb_scores": ucb_scores_first_t_for_all_rows},
     ),
@@ -457,6 +504,26 @@ MUTANTS = [
         {"softmax_probs": softmax_normalized_over_the_batch},
     ),
     ("ucb-regret", "logarithm forgotten", {"UCB": UCBWithoutLog}),
+    (
+        "ucb-regret",
+        "bound of a batch without keepdims",
+        {"ucb1_regret_bound": ucb1_regret_bound_no_keepdims},
+    ),
+    (
+        "ucb-regret",
+        "bound of a batch summed over the rows",
+        {"ucb1_regret_bound": ucb1_regret_bound_sum_over_rows},
+    ),
+    (
+        "thompson-probability-matching",
+        "Gaussian posterior sample m + sqrt(v) + z",
+        {"ThompsonGaussian": ThompsonGaussianShifted},
+    ),
+    (
+        "thompson-probability-matching",
+        "successes and failures swapped",
+        {"ThompsonBeta": ThompsonSwapped},
+    ),
     (
         "epsilon-greedy-linear-regret",
         "epsilon decayed as 1/t",

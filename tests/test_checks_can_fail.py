@@ -314,6 +314,13 @@ mpi_residual_of_the_sum = edited(
     "residuals.append(float(np.max(np.abs(TV + V))))",
 )
 
+#: BUG (a survivor of make mutate): Gauss-Seidel records |best % V(s)| as a sweep's change.
+gauss_seidel_change_by_modulo = edited(
+    ref.gauss_seidel_value_iteration,
+    "change = max(change, abs(best - V[s]))",
+    "change = max(change, abs(best % V[s]))",
+)
+
 
 def vi_residuals_shifted(mdp: TabularMDP, *args: Any, **kwargs: Any) -> PlanningResult:
     """BUG: the residuals recorded one sweep late (a leading 0 and the last one dropped)."""
@@ -336,6 +343,11 @@ MUTANTS = [
         "value-iteration-epsilon-optimal",
         "residuals one sweep late",
         {"value_iteration": vi_residuals_shifted},
+    ),
+    (
+        "gauss-seidel-epsilon-optimal",
+        "change of a sweep by modulo",
+        {"gauss_seidel_value_iteration": gauss_seidel_change_by_modulo},
     ),
     (
         "modified-policy-iteration-epsilon-optimal",

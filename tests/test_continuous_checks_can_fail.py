@@ -977,6 +977,172 @@ MUTANTS += [
 ]
 
 
+# ---------------------------------------------------------------- survivors of make mutate (issue 16)
+#: BUG: the k sampled next states flattened to one column each, (n k, 1) whatever d is.
+_next_values_one_column = edited(
+    ref.continuous._next_values,
+    'phi = _real(features(nxt.reshape(n * k, -1)), "features(s\')", 2)',
+    'phi = _real(features(nxt.reshape(n * k, 1)), "features(s\')", 2)',
+)
+
+
+def fvi_next_states_one_column(*args: Any, **kwargs: Any) -> Any:
+    with mock.patch.object(ref.continuous, "_next_values", _next_values_one_column):
+        return ref.fitted_value_iteration(*args, **kwargs)
+
+
+#: BUG: the default theta_0 sized by a third axis of the design matrix (IndexError).
+fvi_default_theta_misshapen = edited(
+    ref.fitted_value_iteration,
+    "np.zeros(phi_s.shape[1])",
+    "np.zeros(phi_s.shape[2])",
+)
+#: BUG: the default v_0 has one entry per sampled next state (k), not per sample state (n).
+averager_default_v0_per_sample = edited(
+    ref.averager_value_iteration,
+    "v = np.zeros(W.shape[3])",
+    "v = np.zeros(W.shape[2])",
+)
+#: BUG: a given theta_0 refused unless it is 2-D (so a start other than 0 is impossible).
+lqr_fvi_theta0_two_dimensional = edited(
+    ref.lqr_fitted_value_iteration,
+    'else _real(theta0, "theta0", 1).copy()',
+    'else _real(theta0, "theta0", 2).copy()',
+)
+
+
+def lqr_fvi_ignores_theta0(
+    A, B, Q, R, gamma, states, n_iterations, Sigma=None, theta0=None
+):
+    """BUG: always starts from theta = 0 (theta0 dropped), though it reports theta_0."""
+    res = ref.lqr_fitted_value_iteration(A, B, Q, R, gamma, states, n_iterations, Sigma)
+    thetas = res.thetas.copy()
+    if theta0 is not None:
+        thetas[0] = theta0
+    return FittedVIResult(res.theta, thetas)
+
+
+#: BUG: V refused unless 2-D, so a vertex-value vector cannot be read back.
+interpolate_values_two_dimensional = edited(
+    ref.interpolate_values, 'v = _real(V, "V", 1)', 'v = _real(V, "V", 2)'
+)
+
+
+def interpolate_values_nearest_vertex(V, states, low, high, resolution):
+    """BUG: the value of the nearest vertex, not the interpolation over the cell."""
+    return np.asarray(V, dtype=float)[ref.nearest_vertex(states, low, high, resolution)]
+
+
+#: BUG: (n,) actions not made a column (the test of ndim 1 written as ndim 0).
+fit_linear_model_scalar_actions_refused = edited(
+    ref.fit_linear_model,
+    "a = a[:, None] if a.ndim == 1 else a",
+    "a = a[:, None] if a.ndim == 0 else a",
+)
+#: BUG: the same in the sampler.
+sample_model_scalar_actions_refused = edited(
+    ref.sample_linear_model,
+    "a_ = a_[:, None] if a_.ndim == 1 else a_",
+    "a_ = a_[:, None] if a_.ndim == 0 else a_",
+)
+#: BUG: two sampled next states per action by default, not k = 1.
+fvi_default_two_samples = edited(
+    ref.fitted_value_iteration, "k: int = 1,", "k: int = 2,"
+)
+#: BUG: no sampled next state by default (the mean over none is nan).
+greedy_default_no_samples = edited(ref.greedy_actions, "k: int = 1,", "k: int = 0,")
+#: BUG (a survivor of make mutate): displacements 2 // j + 1 (numpy's 2 // 0 is 0, with a
+#: warning), which are 1, 3 for d = 2 but 1, 3, 2 (not 1, 3, 5) for d = 3.
+tile_coding_floor_divided_displacements = edited(
+    ref.tile_coding, "disp = 2 * np.arange(d) + 1", "disp = 2 // np.arange(d) + 1"
+)
+#: BUG: the default theta_0 has one entry per visited state (T + 1), not per feature.
+td0_default_theta_per_state = edited(
+    ref.semi_gradient_td0,
+    'th = np.zeros(F.shape[1]) if theta0 is None else _real(theta0, "theta0", 1).copy()',
+    'th = np.zeros(F.shape[0]) if theta0 is None else _real(theta0, "theta0", 1).copy()',
+)
+#: BUG: the same in TD(lambda).
+td_lambda_default_theta_per_state = edited(
+    ref.td_lambda,
+    'th = np.zeros(F.shape[1]) if theta0 is None else _real(theta0, "theta0", 1).copy()',
+    'th = np.zeros(F.shape[0]) if theta0 is None else _real(theta0, "theta0", 1).copy()',
+)
+
+MUTANTS += [
+    (
+        "linear-td-fixed-point",
+        "default theta_0 per state",
+        {"semi_gradient_td0": td0_default_theta_per_state},
+    ),
+    (
+        "linear-td-lambda-loop",
+        "default theta_0 per state",
+        {"td_lambda": td_lambda_default_theta_per_state},
+    ),
+    (
+        "tile-coding-tiles",
+        "displacements 2 // j + 1",
+        {"tile_coding": tile_coding_floor_divided_displacements},
+    ),
+    (
+        "interpolation-weights",
+        "V must be 2-D",
+        {"interpolate_values": interpolate_values_two_dimensional},
+    ),
+    (
+        "interpolation-weights",
+        "nearest-vertex values",
+        {"interpolate_values": interpolate_values_nearest_vertex},
+    ),
+    (
+        "least-squares-model-recovery",
+        "(n,) actions refused",
+        {"fit_linear_model": fit_linear_model_scalar_actions_refused},
+    ),
+    (
+        "sample-linear-model-moments",
+        "(n,) actions refused",
+        {"sample_linear_model": sample_model_scalar_actions_refused},
+    ),
+    (
+        "fitted-vi-exact-on-finite-mdp",
+        "default k = 2",
+        {"fitted_value_iteration": fvi_default_two_samples},
+    ),
+    (
+        "fitted-vi-exact-on-finite-mdp",
+        "greedy default k = 0",
+        {"greedy_actions": greedy_default_no_samples},
+    ),
+    (
+        "lqr-fitted-vi-riccati",
+        "theta_0 must be 2-D",
+        {"lqr_fitted_value_iteration": lqr_fvi_theta0_two_dimensional},
+    ),
+    (
+        "lqr-fitted-vi-riccati",
+        "theta_0 ignored",
+        {"lqr_fitted_value_iteration": lqr_fvi_ignores_theta0},
+    ),
+    (
+        "fitted-vi-exact-on-finite-mdp",
+        "next states as one column",
+        {"fitted_value_iteration": fvi_next_states_one_column},
+    ),
+    (
+        "fitted-vi-exact-on-finite-mdp",
+        "default theta_0 misshapen",
+        {"fitted_value_iteration": fvi_default_theta_misshapen},
+    ),
+    (
+        "averager-fitted-vi-contraction",
+        "default v_0 of size k",
+        {"averager_value_iteration": averager_default_v0_per_sample},
+    ),
+]
+
+
 @pytest.mark.parametrize(
     ("theorem_id", "bug", "overrides"), MUTANTS, ids=[f"{t}:{b}" for t, b, _ in MUTANTS]
 )

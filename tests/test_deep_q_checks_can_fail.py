@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from mutant_harness import assert_caught, theorems_of
+from mutant_harness import assert_caught, edited, theorems_of
 
 import reference as ref
 
@@ -229,6 +229,40 @@ class SumTreeStrataOffByOne(ref.SumTree):
         return self.find(np.minimum(u, self.total))
 
 
+class SumTreeStrataDivided(ref.SumTree):
+    """BUG (a survivor of make mutate): (k / U_k) for k + U_k, so every draw after the first
+    lands far beyond its stratum, clamped to the total: the last leaves are drawn B - 1 times."""
+
+    sample = edited(
+        ref.SumTree.sample,
+        "u = (np.arange(batch_size) + rng.random(batch_size)) * (self.total / batch_size)",
+        "u = (np.arange(batch_size) / rng.random(batch_size)) * (self.total / batch_size)",
+    )
+
+
+class SumTreeEntersEmptyRight(ref.SumTree):
+    """BUG (a survivor of make mutate): the walk goes right whenever u >= the left sum, into
+    a right subtree of sum 0 too, so a mass on a boundary (the total, as a clamped stratified
+    draw can be) lands on a leaf of priority 0 or a padding leaf past the capacity."""
+
+    find = edited(
+        ref.SumTree.find,
+        "right_ok = self.nodes[2 * k + 1] > 0",
+        "right_ok = self.nodes[2 * k + 1] > -1",
+    )
+
+
+class SumTreeClosedOnTheLeft(ref.SumTree):
+    """BUG (a survivor of make mutate): u > left for u >= left, so a mass on the boundary
+    c_i of two leaves goes to leaf i - 1, whose interval [c_{i-1}, c_i) does not hold it."""
+
+    find = edited(
+        ref.SumTree.find,
+        "go_right = (u >= left) & right_ok",
+        "go_right = (u > left) & right_ok",
+    )
+
+
 # ---------------------------------------------------------------- distributional Bellman operator
 def backup_without_gamma(mdp: Any, policy: Any, atoms: Any, probs: Any) -> Any:
     """BUG: the successor's return is not discounted: R + Z(S') instead of R + gamma Z(S')."""
@@ -390,6 +424,24 @@ def tabular_dqn_unit_step(*args: Any, alpha: float = 0.1, **kw: Any) -> Any:
     return ref.tabular_dqn(*args, alpha=1.0, **kw)
 
 
+#: BUG (a survivor of make mutate): the largest log-priority added instead of subtracted, so
+#: p^alpha is no longer rescaled before exp and overflows (or underflows) for huge (or tiny)
+#: priorities; exact on moderate ones.
+per_probabilities_unshifted = edited(
+    ref.per_probabilities,
+    "w = np.exp(a * (np.log(p) - np.log(p).max()))",
+    "w = np.exp(a * (np.log(p) + np.log(p).max()))",
+)
+
+#: BUG (a survivor of make mutate): the bias noise subtracted, y = ... + mu_b - sigma_b eps_b;
+#: antithetic pairs and sigma = 0 cannot tell, the sign of dy / d sigma_b can.
+noisy_linear_bias_noise_negated = edited(
+    ref.noisy_linear,
+    "return xx @ (w + sw * np.outer(f_in, f_out)) + b + sb * f_out",
+    "return xx @ (w + sw * np.outer(f_in, f_out)) + b - sb * f_out",
+)
+
+
 MUTANTS = [
     (
         "double-dqn-reduces",
@@ -454,6 +506,11 @@ MUTANTS = [
     ),
     (
         "per-probabilities",
+        "log-priorities not shifted by their maximum",
+        {"per_probabilities": per_probabilities_unshifted},
+    ),
+    (
+        "per-probabilities",
         "alpha after normalizing",
         {"per_probabilities": per_probabilities_alpha_outside},
     ),
@@ -494,6 +551,7 @@ MUTANTS = [
     ),
     ("sum-tree-invariant", "unstratified sample", {"SumTree": SumTreeUnstratified}),
     ("sum-tree-invariant", "strata off by one", {"SumTree": SumTreeStrataOffByOne}),
+    ("sum-tree-invariant", "k / U_k for k + U_k", {"SumTree": SumTreeStrataDivided}),
     (
         "per-sampling-distribution",
         "mass not reduced going right",
@@ -503,6 +561,16 @@ MUTANTS = [
         "per-sampling-distribution",
         "leaves store p squared",
         {"SumTree": SumTreeProportionalToSquares},
+    ),
+    (
+        "per-sampling-distribution",
+        "walks into an empty right subtree",
+        {"SumTree": SumTreeEntersEmptyRight},
+    ),
+    (
+        "per-sampling-distribution",
+        "boundary masses go left",
+        {"SumTree": SumTreeClosedOnTheLeft},
     ),
     (
         "distributional-contraction",
@@ -518,6 +586,11 @@ MUTANTS = [
         "distributional-contraction",
         "reward discounted",
         {"distributional_backup": backup_shifts_by_gamma_r},
+    ),
+    (
+        "noisy-linear-mean",
+        "bias noise negated",
+        {"noisy_linear": noisy_linear_bias_noise_negated},
     ),
     (
         "noisy-linear-mean",

@@ -15,7 +15,7 @@ from unittest import mock
 import gymnasium as gym
 import numpy as np
 import pytest
-from mutant_harness import assert_caught, theorems_of
+from mutant_harness import assert_caught, edited, theorems_of
 
 import reference as ref
 import reference.learning as loops
@@ -227,6 +227,29 @@ def lambda_return_always_sequential(*args: Any, **kw: Any) -> PredictionResult:
     return ref.lambda_return_prediction(*args, **kw)
 
 
+#: BUG (make mutate's survivor): the sequential lambda-return update adds V(S_t) instead of
+#: subtracting it.
+lambda_return_sequential_sign = edited(
+    ref.lambda_return_prediction,
+    "V[s] += a_k * (G[t] - V[s])",
+    "V[s] += a_k * (G[t] + V[s])",
+)
+
+
+#: BUG (make mutate's survivor): the behaviour policy is epsilon-greedy in Q_1 - Q_2.
+double_q_behaviour_difference = edited(
+    ref.double_q_learning,
+    "np.cumsum(_behaviour(tables[0][s] + tables[1][s], eps, mask)), rng",
+    "np.cumsum(_behaviour(tables[0][s] - tables[1][s], eps, mask)), rng",
+)
+#: BUG (make mutate's survivor): the evaluating table is the updated one, Qo = tables[1 * i].
+double_q_evaluates_with_itself = edited(
+    ref.double_q_learning,
+    "Qi, Qo = tables[i], tables[1 - i]",
+    "Qi, Qo = tables[i], tables[1 * i]",
+)
+
+
 def double_q_one_table_td_error(
     q_tm1: Any, a_tm1: Any, r_t: Any, discount_t: Any, q_t_value: Any, q_t_selector: Any
 ) -> np.ndarray:
@@ -238,6 +261,25 @@ def double_q_one_table_td_error(
 #: Q-learning on its half of the transitions, and keeps the maximization bias).
 double_q_one_table = with_patched(
     ref.double_q_learning, "double_q_learning_td_error", double_q_one_table_td_error
+)
+
+
+#: BUG: SARSA bootstraps from Q(S', A), the action just taken, instead of the next one A'.
+sarsa_bootstraps_from_the_same_action = with_patched(
+    ref.sarsa,
+    "_td_control",
+    edited(
+        loops._td_control,
+        "delta = sarsa_td_error(Q[s], a, r, d, Q[s_next], a_next)",
+        "delta = sarsa_td_error(Q[s], a, r, d, Q[s_next], a)",
+    ),
+)
+#: BUG: the visit counts grow by 2, so the step size 1/N(s, a) is 1/(2n + 1) at the n-th
+#: update: Q(s, a) is no longer the average of its targets.
+q_learning_counts_twice = with_patched(
+    ref.q_learning,
+    "_td_control",
+    edited(loops._td_control, "N[s, a] += 1", "N[s, a] += 2"),
 )
 
 
@@ -569,6 +611,11 @@ MUTANTS = [
         },
     ),
     (
+        "lambda-return-loop",
+        "sequential update with the sign of V(S_t) flipped",
+        {"lambda_return_prediction": lambda_return_sequential_sign},
+    ),
+    (
         "td-one-is-monte-carlo",
         "replacing traces that accumulate",
         {"td_lambda_prediction": td_lambda_accumulates},
@@ -589,6 +636,16 @@ MUTANTS = [
         {"q_learning": bootstraps_from_terminal(ref.q_learning)},
     ),
     (
+        "q-learning-converges",
+        "visit counts grow by 2",
+        {"q_learning": q_learning_counts_twice},
+    ),
+    (
+        "sarsa-converges",
+        "bootstraps from the action just taken",
+        {"sarsa": sarsa_bootstraps_from_the_same_action},
+    ),
+    (
         "sarsa-converges",
         "bootstraps from the terminal state",
         {"sarsa": bootstraps_from_terminal(ref.sarsa)},
@@ -597,6 +654,16 @@ MUTANTS = [
         "double-q-two-estimators",
         "one table selects and evaluates",
         {"double_q_learning": double_q_one_table},
+    ),
+    (
+        "double-q-two-estimators",
+        "behaviour epsilon-greedy in Q_1 - Q_2",
+        {"double_q_learning": double_q_behaviour_difference},
+    ),
+    (
+        "double-q-two-estimators",
+        "the updated table evaluates its own choice",
+        {"double_q_learning": double_q_evaluates_with_itself},
     ),
     (
         "double-q-two-estimators",

@@ -166,6 +166,51 @@ MUTANTS: list[tuple[str, str, dict[str, Any]]] = [
         "the noise not normalized",
         {"dirichlet_noise": mm.dirichlet_noise_unnormalized},
     ),
+    (
+        "mdp-game-is-backward-induction",
+        "the discount never multiplied by gamma",
+        {"MDPGame": mm.MDPGameUndiscounted},
+    ),
+    (
+        "worst-case-is-every-game",
+        "the best reply for the worst",
+        {"worst_case": mm.worst_case_best_reply},
+    ),
+    (
+        "worst-case-is-every-game",
+        "one perfect opponent for every one",
+        {"worst_cases": mm.worst_cases_one_perfect},
+    ),
+    (
+        "worst-case-is-every-game",
+        "a position listed twice",
+        {"reachable_states": mm.reachable_states_twice},
+    ),
+    (
+        "negamax-is-exact",
+        "a stored upper bound used only at alpha",
+        {"negamax": mm.negamax_upper_bound_only_at_alpha},
+    ),
+    (
+        "connect-four-ends-at-four-in-a-row",
+        "render reads the wrong cell",
+        {"ConnectFour": mm.ConnectFourRenderPower},
+    ),
+    (
+        "connect-four-ends-at-four-in-a-row",
+        "three players",
+        {"ConnectFour": mm.ConnectFourThreePlayers},
+    ),
+    (
+        "puct-with-exact-values",
+        "the leaf value not turned to player 0's",
+        {"puct_search": mm.puct_leaf_value_unsigned},
+    ),
+    (
+        "random-rollout-is-uniform",
+        "always the same move",
+        {"random_rollout": mm.random_rollout_fixed_move},
+    ),
 ]
 
 

@@ -431,3 +431,20 @@ def test_unreached_scopes_are_the_top_level_definitions_no_call_is_in(
     assert driver.unreached_scopes(module, reached) == ["f"]
     reached.write_text("[1, 6]")
     assert driver.unreached_scopes(module, reached) == []
+
+
+def test_an_equivalent_entry_with_a_scope_matches_only_in_that_definition() -> None:
+    def survivor(scope: str) -> driver.Mutant:
+        m = driver.Mutant("reference/x.py", "Op", 0, 1, None, "survived", scope=scope)
+        m.original, m.mutated = "@dataclass(frozen=True)", ""
+        return m
+
+    a, b = survivor("A"), survivor("B")
+    entry = {"module": "reference/x.py", "original": "@dataclass(frozen=True)"}
+    entry |= {"mutated": "", "reason": "A adds no field"}
+    result = driver.SessionResult("theorems", "reference/x.py", [a, b])
+    driver.mark_equivalents([result], [entry | {"scope": "A"}])
+    assert (a.outcome, b.outcome) == ("equivalent", "survived")
+    b.outcome = "survived"
+    driver.mark_equivalents([result], [entry])  # no scope: everywhere
+    assert b.outcome == "equivalent"

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from mutant_harness import assert_caught, theorems_of
+from mutant_harness import assert_caught, edited, theorems_of
 from scipy.special import logsumexp
 
 import reference as ref
@@ -261,6 +261,22 @@ def kl_of_rounded_probabilities(p_logits: Any, q_logits: Any) -> np.ndarray:
         )
 
 
+#: BUG (a survivor of make mutate): the ratio clipped from below at -eps, not 1 - eps, so the
+#: clip never binds for r < 1 - eps and a negative advantage keeps pushing r down.
+ppo_no_lower_clip = edited(
+    ref.ppo_clip_objective,
+    "return np.minimum(r * A, np.clip(r, 1.0 - eps, 1.0 + eps) * A)",
+    "return np.minimum(r * A, np.clip(r, 0.0 - eps, 1.0 + eps) * A)",
+)
+#: BUG (a survivor of make mutate): clipped from above at 2 + eps, so a positive advantage
+#: keeps pulling r up to 2 + eps.
+ppo_upper_clip_too_far = edited(
+    ref.ppo_clip_objective,
+    "return np.minimum(r * A, np.clip(r, 1.0 - eps, 1.0 + eps) * A)",
+    "return np.minimum(r * A, np.clip(r, 1.0 - eps, 2.0 + eps) * A)",
+)
+
+
 MUTANTS = [
     (
         "policy-gradient-theorem",
@@ -383,6 +399,12 @@ MUTANTS = [
         {"conjugate_gradient_step": cg_step_vanilla},
     ),
     ("ppo-clip", "max for min", {"ppo_clip_objective": ppo_max}),
+    ("ppo-clip", "no lower clip", {"ppo_clip_objective": ppo_no_lower_clip}),
+    (
+        "ppo-clip",
+        "upper clip at 2 + eps",
+        {"ppo_clip_objective": ppo_upper_clip_too_far},
+    ),
     ("ppo-clip", "clip without the min", {"ppo_clip_objective": ppo_clip_only}),
     ("ppo-clip", "advantage clipped", {"ppo_clip_objective": ppo_clips_advantage}),
     ("ppo-clip", "KL reversed", {"categorical_kl": kl_reversed}),

@@ -174,6 +174,19 @@ class ThompsonSwapped(ref.ThompsonBeta):
         return np.asarray(ref.sample(ref.greedy_probs(theta), rng))
 
 
+@dataclass(frozen=True)
+class ThompsonGaussianPosteriorMean(ref.ThompsonGaussian):
+    """BUG: plays the arm of largest posterior mean, never a posterior sample (greedy)."""
+
+    def select(
+        self, state: BanditState, t: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        m, _ = ref.gaussian_posterior(
+            self.mean0, self.var0, self.noise_var, state.S, state.N
+        )
+        return np.asarray(ref.sample(ref.greedy_probs(m), rng))
+
+
 def run_bandit_without_updates(
     bandit: Any, strategy: Any, steps: int, rng: np.random.Generator
 ) -> Any:
@@ -358,11 +371,16 @@ WRONG: dict[str, Callable[..., Any]] = {
     "UCB": UCBWithoutEstimates,
     "EpsilonGreedy": EpsilonGreedyDecaying,
     "ThompsonBeta": ThompsonSwapped,
+    "ThompsonGaussian": ThompsonGaussianPosteriorMean,
     "run_bandit": run_bandit_without_updates,
     "greedy_actions": greedy_actions_worst,
     "nearest_vertex": nearest_vertex_floor,
     # Tree search (tests/mcts_mutants.py): these return lists, nodes, moves and classes.
     "mcts_backup": mcts_mutants.backup_same_sign,
+    "MDPGame": mcts_mutants.MDPGameUndiscounted,
+    "worst_case": mcts_mutants.worst_case_best_reply,
+    "worst_cases": mcts_mutants.worst_cases_one_perfect,
+    "reachable_states": mcts_mutants.reachable_states_twice,
     "uct_search": mcts_mutants.uct_same_sign,
     "puct_search": mcts_mutants.puct_same_sign,
     "best_action": mcts_mutants.best_action_least_visited,

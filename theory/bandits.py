@@ -211,7 +211,7 @@ def _plain_data(schedule: Any, name: str) -> None:
 For every $t \ge 0$: `constant_schedule(v)` gives $v$; `linear_schedule(a, b, n)` gives
 $a + (b - a)\min(t, n)/n$, so it starts at $a$, reaches $b$ at $t = n$ and stays there, and
 never leaves the interval between $a$ and $b$; `inverse_schedule(c, k_0)` gives
-$\min(1, c/(t + k_0))$, non-increasing in $t$. With $c = k_0 = 1$ that is
+$\min(1, c/(t + k_0))$, non-increasing in $t$. With $c = k_0 = 1$, its defaults, that is
 $\alpha_t = 1/(t + 1)$, which satisfies the Robbins-Monro conditions
 $\sum_t \alpha_t = \infty$ and $\sum_t \alpha_t^2 = \pi^2/6 < \infty$ (sympy sums both).
 Each schedule is plain data, so that the grader can send it to another process: equal to a
@@ -261,6 +261,11 @@ def check_step_size_schedules(ex: dict[str, Any], impl: Any) -> None:
     rm = call(impl, "inverse_schedule", 1.0, 1.0)
     if any(float(rm(t)) != 1.0 / (t + 1) for t in times):
         raise TheoremViolation("inverse_schedule(1, 1) is not 1/(t + 1)")
+    default = call(impl, "inverse_schedule")
+    if any(float(default(t)) != 1.0 / (t + 1) for t in times):
+        raise TheoremViolation(
+            f"inverse_schedule() = {default!r}: its defaults are not c = k0 = 1 (1/(t + 1))"
+        )
     total, squares = _robbins_monro_sums()
     if total != sympy.oo or squares != sympy.pi**2 / 6:
         raise TheoremViolation(
@@ -594,8 +599,9 @@ def _radius_examples(draw: Any) -> dict[str, Any]:
 Setting Hoeffding's bound for rewards in $[0, 1]$ after $n$ plays equal to $t^{-4}$,
 $e^{-2 n \varepsilon^2} = t^{-4}$, and solving for $\varepsilon > 0$ gives
 $\varepsilon = \sqrt{2 \ln t / n}$: UCB1's score is $Q(a) + \sqrt{2 \ln t / N(a)}$, which
-is `ucb_scores` with $c = \sqrt 2$, its default. An arm never played scores $+\infty$, and in
-a batch each row is scored with its own $t$.
+is `ucb_scores` with $c = \sqrt 2$, its default. An arm never played scores $+\infty$, for
+every $c \ge 0$ and $t \ge 1$ (also $c = 0$, and $t = 1$ where $\ln t = 0$, when the others
+score their estimates), and in a batch each row is scored with its own $t$.
 """,
     source=f"{AUER}, Figure 1 and the proof of Theorem 1; Sutton & Barto (2018), equation (2.10)",
     uses=("ucb_scores", "hoeffding_bound"),
@@ -652,6 +658,19 @@ def check_ucb_radius(ex: dict[str, Any], impl: Any) -> None:
             f"ucb_scores of the batch (t = {batch_t.tolist()}, counts {fmt(np.stack([counts, unplayed]))}) "
             f"is {fmt(both)}; row by row it is {fmt(np.stack([scores, second]))}"
         )
+    # The edges: at t = 1 (ln t = 0) and at c = 0 every played arm scores its estimate, and
+    # an untried one still +inf (not c * sqrt(0 / 0) or 0 * inf, which are NaN).
+    edge = np.where(unplayed > 0, q, np.inf)
+    for t_edge, c_edge in ((1, math.sqrt(2.0)), (t, 0.0)):
+        got = np.asarray(
+            call(impl, "ucb_scores", q.copy(), unplayed.copy(), t_edge, c_edge),
+            dtype=float,
+        )
+        if got.shape != q.shape or not np.array_equal(got, edge):
+            raise TheoremViolation(
+                f"ucb_scores(q = {fmt(q)}, counts = {fmt(unplayed)}, t = {t_edge}, "
+                f"c = {c_edge}) = {fmt(got)}, but it is {fmt(edge)}"
+            )
     conf = np.asarray(call(impl, "hoeffding_bound", counts, radius), dtype=float)
     if not np.allclose(conf, float(t) ** -4, rtol=1e-7, atol=0):
         raise TheoremViolation(
@@ -667,7 +686,8 @@ For $k$ arms with rewards in $[0, 1]$, means $\mu_j$ and gaps $\Delta_j = \mu^* 
 UCB1's expected pseudo-regret after $n$ plays satisfies
 $\mathbb{E}\big[\sum_{t \le n} \Delta_{A_t}\big] \le
 8 \sum_{j:\,\Delta_j > 0} \frac{\ln n}{\Delta_j} + \big(1 + \frac{\pi^2}{3}\big) \sum_j \Delta_j$
-for every $n$.
+for every $n$; `ucb1_regret_bound(means, n)` is this bound, row by row for a batch of
+bandits (means of shape (rows, k)) with one $n$ per row.
 Checked on Bernoulli bandits with 1000 vectorized runs at $n/4$, $n/2$ and $n$: it fails
 only if a lower confidence bound on the expected regret (empirical Bernstein, Maurer and
 Pontil 2009) exceeds the bound; false-failure probability at most $10^{-9}$ per example.
@@ -679,6 +699,25 @@ Pontil 2009) exceeds the bound; false-failure probability at most $10^{-9}$ per 
 )
 def check_ucb_regret(ex: dict[str, Any], impl: Any) -> None:
     means, n = ex["means"], ex["n"]
+    # A batch of k + 1 bandits (so that rows and arms differ in number), each with its own n.
+    k = means.size
+    rows = np.array([np.roll(means, i) * (1.0 - 0.1 * i) for i in range(k + 1)])
+    plays = np.arange(1, k + 2) * max(1, n // 4)
+    batch = np.asarray(
+        call(impl, "ucb1_regret_bound", rows.copy(), plays.copy()), dtype=float
+    )
+    row_gaps = rows.max(axis=1, keepdims=True) - rows
+    row_inv = np.array([sum(1.0 / g for g in row if g > 0) for row in row_gaps])
+    row_exact = 8 * np.log(plays) * row_inv + (1 + math.pi**2 / 3) * row_gaps.sum(
+        axis=1
+    )
+    if batch.shape != row_exact.shape or not np.allclose(
+        batch, row_exact, rtol=1e-9, atol=1e-12
+    ):
+        raise TheoremViolation(
+            f"ucb1_regret_bound of the batch {fmt(rows)} with n = {plays.tolist()} is "
+            f"{fmt(batch)}; row by row the bound is {fmt(row_exact)}"
+        )
     runs = 1000
     gaps = _gaps(means)
     rng = np.random.default_rng(ex["seed"])
@@ -1268,6 +1307,107 @@ def check_normal_normal(ex: dict[str, Any], impl: Any) -> None:
             f"updating on the {n} rewards {fmt(r)} one at a time gives N({mk!r}, {vk!r}), "
             f"all at once N({m!r}, {v!r}) (m0 = {m0}, v0 = {v0}, sigma^2 = {s2})"
         )
+
+
+@st.composite
+def _thompson_examples(draw: Any) -> dict[str, Any]:
+    k = draw(st.integers(2, 4))
+    N = np.array(draw(st.lists(st.integers(0, 8), min_size=k, max_size=k)), float)
+    # successes S(a) <= N(a) for the Beta posterior; reward sums of Gaussian arms are any reals
+    wins = np.array([draw(st.integers(0, int(n))) for n in N], float)
+    totals = np.array(
+        draw(st.lists(st.floats(-3.0, 3.0), min_size=k, max_size=k))
+    ) * np.maximum(N, 1.0)
+    return {
+        "N": N,
+        "wins": wins,
+        "totals": totals,
+        "a0": draw(st.floats(0.5, 5.0)),
+        "b0": draw(st.floats(0.5, 5.0)),
+        "mean0": draw(st.floats(-2.0, 2.0)),
+        "var0": draw(st.floats(0.1, 4.0)),
+        "noise_var": draw(st.floats(0.1, 4.0)),
+        "t": draw(st.integers(1, 50)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+#: Grid size of :func:`_prob_best`: its error is at most 1 / (2 QUAD_POINTS).
+QUAD_POINTS = 4000
+
+
+def _prob_best(laws: list[Any]) -> np.ndarray:
+    """P(theta_a = max_b theta_b) for independent continuous theta_b ~ ``laws`` (scipy
+    distributions). With u = F_a(theta_a) uniform on (0, 1) it is the integral over u of
+    f(u) = prod_{b != a} F_b(F_a^{-1}(u)), a nondecreasing function from [0, 1] to [0, 1]: its
+    integral lies between the left and right Riemann sums on n equal steps, which differ by
+    (f(1) - f(0)) / n <= 1 / n, so their average is within 1 / (2n) of it."""
+    u = np.linspace(0.0, 1.0, QUAD_POINTS + 1)
+    out = np.empty(len(laws))
+    for a, law in enumerate(laws):
+        x = law.ppf(u)
+        f = np.prod([other.cdf(x) for b, other in enumerate(laws) if b != a], axis=0)
+        out[a] = (f[:-1].sum() + f[1:].sum()) / (2 * QUAD_POINTS)
+    return out
+
+
+@theorem(
+    id="thompson-probability-matching",
+    title="Thompson sampling plays each arm with its posterior probability of being the best",
+    statement=r"""
+Thompson sampling draws $\theta_a$ from each arm's posterior and plays $\arg\max_a \theta_a$,
+so it plays arm $a$ with probability
+$p_a = P(\theta_a = \max_b \theta_b) = \int_0^1 \prod_{b \ne a} F_b(F_a^{-1}(u))\,du$,
+with $F_b$ the posterior distribution function of arm $b$. For `ThompsonBeta(a0, b0)` the
+posterior of an arm with $S(a)$ successes in $N(a)$ plays is
+$\mathrm{Beta}(a_0 + S(a),\, b_0 + N(a) - S(a))$; for `ThompsonGaussian(mean0, var0,
+noise_var)`, with reward sum $S(a)$, it is $\mathcal N(m_a, v_a)$ with
+$1/v_a = 1/v_0 + N(a)/\sigma^2$ and $m_a = v_a (m_0/v_0 + S(a)/\sigma^2)$. Checked on 4000
+draws of each strategy's `select` from the same state, against $p_a$ computed by a
+Riemann sum on 4000 steps (within $1.25 \cdot 10^{-4}$, the integrand being monotone), with
+false-failure probability at most $10^{-9}$ per example
+(Hoeffding with a union bound over the arms of both strategies).
+""",
+    source="Thompson (1933); Russo, Van Roy, Kazerouni, Osband and Wen (2018), A tutorial on "
+    "Thompson sampling, sections 3 and 4 (Algorithm 2); Agrawal and Goyal (2012, 2013); "
+    + NOTES,
+    uses=("ThompsonBeta", "ThompsonGaussian"),
+    strategy=_thompson_examples(),
+    chapter="bandits",
+)
+def check_thompson_probability_matching(ex: dict[str, Any], impl: Any) -> None:
+    N, wins, totals, t = ex["N"], ex["wins"], ex["totals"], ex["t"]
+    a0, b0, m0, v0, s2 = ex["a0"], ex["b0"], ex["mean0"], ex["var0"], ex["noise_var"]
+    k, M = N.size, 4000
+    rng = np.random.default_rng(ex["seed"])
+    # Hoeffding for each of the 2k frequencies (two strategies), union bound: total DELTA;
+    # the quadrature's error (at most 1 / (2 QUAD_POINTS) per probability) is added to it.
+    radius = math.sqrt(math.log(2 * 2 * k / DELTA) / (2 * M)) + 1 / (2 * QUAD_POINTS)
+    betas = [scipy.stats.beta(a0 + w, b0 + n - w) for w, n in zip(wins, N, strict=True)]
+    v = 1.0 / (1.0 / v0 + N / s2)
+    m = v * (m0 / v0 + totals / s2)
+    normals = [scipy.stats.norm(mi, math.sqrt(vi)) for mi, vi in zip(m, v, strict=True)]
+    for what, strategy, S, laws in (
+        (
+            f"ThompsonBeta({a0!r}, {b0!r})",
+            call(impl, "ThompsonBeta", a0, b0),
+            wins,
+            betas,
+        ),
+        (
+            f"ThompsonGaussian({m0!r}, {v0!r}, {s2!r})",
+            call(impl, "ThompsonGaussian", m0, v0, s2),
+            totals,
+            normals,
+        ),
+    ):
+        probs = _prob_best(laws)
+        state = ref.BanditState(
+            np.zeros((M, k)), np.tile(N, (M, 1)), np.tile(S, (M, 1))
+        )
+        draws = np.asarray(strategy.select(state, t, rng))
+        where = f"N = {fmt(N)}, S = {fmt(S)} (posterior probabilities {fmt(probs)})"
+        _frequencies_match(what, draws, M, probs, radius, where)
 
 
 @st.composite

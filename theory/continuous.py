@@ -92,7 +92,8 @@ $\theta = 0$ and fitted on states in general position converges to the exact val
 $V^*(s) = -\big(s^\top P s + \tfrac{\gamma}{1-\gamma}\sigma^2 \operatorname{tr} P\big)$, where $P$
 solves the discounted Riccati equation
 $P = Q + \gamma A^\top P A - \gamma^2 A^\top P B (R + \gamma B^\top P B)^{-1} B^\top P A$
-(`scipy.linalg.solve_discrete_are`).
+(`scipy.linalg.solve_discrete_are`); started at $\theta_0$ with $\theta_0^\top\phi = V^*$, it
+stays there ($V^*$ is its fixed point).
 """,
     source=f"{NOTES}, section 4.2.2 (fitted value iteration); Bertsekas (2017), section 3.1 "
     "(discounted LQR, Riccati recursion); Bradtke (1993)",
@@ -131,6 +132,36 @@ def check_lqr_fitted_vi(ex: dict[str, Any], impl: Any) -> None:
     if abs(c - c_star) > tol * (1 + abs(c_star)):
         raise TheoremViolation(
             f"the fitted constant is {c!r}, but -gamma/(1-gamma) sigma^2 tr P = {c_star!r}"
+        )
+    # Started at the exact value V* (theta_0 given: the constant, then the coefficients of
+    # s_i s_j, i <= j, of -s^T P s, the off-diagonal ones doubled), fitted value iteration
+    # stays there: V* is its fixed point. Two iterations, each exact up to rounding.
+    i, j = np.triu_indices(d)
+    theta_star = np.concatenate([[c_star], -P[i, j] * np.where(i == j, 1.0, 2.0)])
+    res = call(
+        impl,
+        "lqr_fitted_value_iteration",
+        A,
+        B,
+        Q,
+        R,
+        g,
+        ex["states"].copy(),
+        2,
+        sigma**2 * np.eye(d),
+        theta_star.copy(),
+    )
+    thetas = array(res.thetas, (3, theta_star.size), "thetas")
+    M, c = call(impl, "quadratic_form", vector(res.theta, theta_star.size, "theta"), d)
+    M = matrix(M, (d, d), "M")
+    if (
+        _sup(thetas[0] - theta_star) > 0
+        or _sup(M + P) > tol
+        or abs(c - c_star) > tol * (1 + abs(c_star))
+    ):
+        raise TheoremViolation(
+            f"started at the exact value theta_0 = {fmt(theta_star)}, fitted value iteration "
+            f"went to theta = {fmt(res.theta)} (thetas {fmt(thetas)}): V* is its fixed point"
         )
 
 
@@ -246,7 +277,8 @@ row $j$ of $[A\ B]$, so the error is of order
 $\sigma \sqrt{pd / (n\, \lambda_{\min}(X^\top X / n))} \propto 1/\sqrt n$; and the residual
 covariance $\hat\Sigma = E^\top E / (n - p)$ has $(n - p) \operatorname{tr}\hat\Sigma / \sigma^2
 \sim \chi^2_{d(n-p)}$. The check tests both at $n$ and at $16 n$ transitions, rejecting at
-significance $10^{-10}$ per tail.
+significance $10^{-10}$ per tail (a scalar action may be given as one number per step, an
+array of shape $(n,)$).
 """,
     source=f"{NOTES}, section 4.2.1 (model learning); Seber and Lee (2003), Linear Regression "
     "Analysis, Theorems 3.5 and 3.8",
@@ -260,7 +292,9 @@ def check_model_recovery(ex: dict[str, Any], impl: Any) -> None:
     p = d + m
     for n in (ex["n"], 16 * ex["n"]):
         s, a, y = ex["s_t"][:n], ex["a_t"][:n], ex["s_tp1"][:n]
-        A_hat, B_hat = call(impl, "fit_linear_model", s.copy(), a.copy(), y.copy())
+        # one action per step may come as an (n,) array: the first fit takes it so
+        a_in = a[:, 0].copy() if m == 1 and n == ex["n"] else a.copy()
+        A_hat, B_hat = call(impl, "fit_linear_model", s.copy(), a_in, y.copy())
         A_hat, B_hat = matrix(A_hat, (d, d), "A_hat"), matrix(B_hat, (d, m), "B_hat")
         X = np.hstack([s, a])
         err = np.hstack([A_hat - A, B_hat - B])  # (d, p), row j = theta_hat_j - theta_j
@@ -499,7 +533,8 @@ $k$ successors $s'_{sa1}, \dots, s'_{sak}$ (so $P_{sa}$ is their empirical distr
 terminal successors have value 0), with reward $R(s)$, and let $\phi$ be an invertible linear
 map of the one-hot features ($\Phi = F$ invertible). Then the least-squares fit is exact, so
 fitted value iteration's $V_t = \Phi\theta_t$ is value iteration,
-$V_{t+1}(s) = \max_a \big[R(s) + \gamma \frac1k \sum_j V_t(s'_{saj})\big]$, from $V_0 = \Phi\theta_0$;
+$V_{t+1}(s) = \max_a \big[R(s) + \gamma \frac1k \sum_j V_t(s'_{saj})\big]$, from $V_0 = \Phi\theta_0$
+($\theta_0 = 0$ unless given);
 each target is $y = \max_a [R + \gamma \frac1k \sum_j v_j]$ (a maximum over actions, not an
 average); fitted Q-iteration with features of $(s, a)$ likewise is Q-iteration,
 $Q_{t+1}(s, a) = R(s) + \gamma \frac1k \sum_j \max_{a'} Q_t(s'_{saj}, a')$; and the greedy policy
@@ -522,9 +557,9 @@ def check_fitted_vi_exact(ex: dict[str, Any], impl: Any) -> None:
     succ, done, R, g, K = ex["succ"], ex["done"], ex["R"], ex["gamma"], ex["iterations"]
     n, A, k = succ.shape
     F, G = ex["F"], ex["G"]
-    states = np.arange(n, dtype=float)[
-        :, None
-    ]  # state i of the finite MDP is the point i
+    # state i of the finite MDP is the point (i, -i / 2) of the plane: two coordinates, so
+    # that the features see each sampled next state whole (a row of d = 2 numbers)
+    states = np.arange(n, dtype=float)[:, None] * np.array([[1.0, -0.5]])
 
     def features(s: np.ndarray) -> np.ndarray:
         return (np.asarray(s)[:, :1] == np.arange(n)).astype(float) @ F
@@ -534,7 +569,8 @@ def check_fitted_vi_exact(ex: dict[str, Any], impl: Any) -> None:
     ) -> tuple[np.ndarray, np.ndarray]:
         # the model lists the successors: no sampling
         i = np.rint(np.asarray(s)[:, 0]).astype(np.int64)
-        return succ[i, a, :k_, None].astype(float), done[i, a, :k_]
+        nxt = succ[i, a, :k_, None] * np.array([1.0, -0.5])  # (n, k, 2)
+        return nxt, done[i, a, :k_]
 
     # Floating-point error: a backup errs by at most (k + 4) u (|R| + |V|) and the fit, a
     # solve with F (condition number <= 4), by at most 10 n u 4 |y|; errors shrink by gamma
@@ -568,8 +604,9 @@ def check_fitted_vi_exact(ex: dict[str, Any], impl: Any) -> None:
         g,
         K,
         np.random.default_rng(0),
-        k=k,
-        theta0=ex["theta0"].copy(),
+        **({"k": k} if k != 1 else {}),  # k = 1 is the default
+        # theta_0 = 0 is the default ("initialize theta := 0"): then it is not passed
+        **({"theta0": ex["theta0"].copy()} if ex["theta0"].any() else {}),
     )
     thetas = np.asarray(res.thetas, dtype=float)
     if thetas.shape != (K + 1, n) or not np.all(np.isfinite(thetas)):
@@ -599,7 +636,7 @@ def check_fitted_vi_exact(ex: dict[str, Any], impl: Any) -> None:
             features,
             theta,
             rng,
-            k=k,
+            **({"k": k} if k != 1 else {}),  # k = 1 is the default
         )
     )
     if (
@@ -636,6 +673,8 @@ def check_fitted_vi_exact(ex: dict[str, Any], impl: Any) -> None:
     nxt = succ[s_of, a_of, j_of]
     phi_next = one_hot[(nxt[:, None] * A + np.arange(A))] @ G  # (n A k, A, n A)
     discount = np.where(done[s_of, a_of, j_of], 0.0, g)
+    # theta_0 = 0 is the default: then it is not passed
+    q_start = (ex["q_theta0"].copy(),) if ex["q_theta0"].any() else ()
     fqi = call(
         impl,
         "fitted_q_iteration",
@@ -644,7 +683,7 @@ def check_fitted_vi_exact(ex: dict[str, Any], impl: Any) -> None:
         phi_next,
         discount,
         K,
-        ex["q_theta0"].copy(),
+        *q_start,
     )
     q_thetas = np.asarray(fqi.thetas, dtype=float)
     if q_thetas.shape != (K + 1, n * A) or not np.all(np.isfinite(q_thetas)):
@@ -766,10 +805,12 @@ vertices and weights $w_b \ge 0$ with $\sum_b w_b = 1$ and $\sum_b w_b x_b = s$:
 of one grid cell that contains $s$, each weighted by
 $\prod_i u_i^{b_i}(1 - u_i)^{1 - b_i}$ for the position $u \in [0, 1]^d$ of $s$ in the cell.
 Checked on random states, some outside the box, and on the box's corners and faces (the
-upper edge belongs to the last cell).
+upper edge belongs to the last cell). So `interpolate_values`, which reads values $V(x_j)$
+given at the vertices back as $V(s) = \sum_b w_b V(x_b)$ (entries past the last vertex, such as
+a terminal state's value, ignored), reproduces an affine $V$ exactly.
 """,
     source=f"{NOTES}, section 4.1; Munos and Moore (2002), section 3; Gordon (1995)",
-    uses=("interpolation_weights",),
+    uses=("interpolation_weights", "interpolate_values"),
     strategy=_interpolation_queries(),
     chapter="continuous-state",
 )
@@ -806,6 +847,35 @@ def check_interpolation_weights(ex: dict[str, Any], impl: Any) -> None:
         if not inside or np.any(h <= 0):
             raise TheoremViolation(
                 f"the cell {fmt(X[idx[i]])} does not contain s = {fmt(clipped[i])}"
+            )
+    # Reading values back: an affine V(x) = 1/2 + sum_i (i + 1) x_i given at the vertices (and
+    # one more entry, a terminal state's value, to be ignored) is reproduced at clip(s), since
+    # the weights reproduce the state. Its error is (1 + d) times that of the reproduction,
+    # 1e-12 scale, plus a rounding of the sum of 2^d terms: 1e-11 (1 + d) scale covers both.
+    b = np.arange(1.0, d + 1.0)
+    want = 0.5 + clipped @ b
+    for V in (
+        0.5 + X @ b,
+        np.append(0.5 + X @ b, 1e6),
+    ):  # one value per vertex, or one more
+        got = vector(
+            call(
+                impl,
+                "interpolate_values",
+                V.copy(),
+                s.copy(),
+                low.copy(),
+                high.copy(),
+                res,
+            ),
+            n,
+            "interpolate_values",
+        )
+        if _sup(got - want) > 1e-11 * (1 + d) * scale:
+            q = int(np.argmax(np.abs(got - want)))
+            raise TheoremViolation(
+                f"interpolate_values of the affine V(x) = 1/2 + {fmt(b)} . x ({V.size} values) "
+                f"at s = {fmt(s[q])} is {got[q]!r}, but V(clip(s)) = {want[q]!r}"
             )
 
 
@@ -845,8 +915,8 @@ Bellman optimality operator of the finite MDP on the sample states with
 $P_{ia}(j) = \frac1k \sum_l w_j(s'_{ial})$, so
 $\|T v - T u\|_\infty \le \gamma \|v - u\|_\infty$ and the iterates $v_{t+1} = T v_t$ converge to
 its unique fixed point with $\|v_{t+1} - v_t\|_\infty \le \gamma \|v_t - v_{t-1}\|_\infty$. The
-check tests the weights, $T$ and 30 iterates against these formulas written in the check, and
-the two inequalities.
+check tests the weights, $T$ and 30 iterates (from a given $v_0$, and from the default
+$v_0 = 0$) against these formulas written in the check, and the two inequalities.
 """,
     source="Gordon (1995), Stable function approximation in dynamic programming, Theorem 4.1; "
     f"{NOTES}, section 4.2.2",
@@ -946,6 +1016,20 @@ def check_averager(ex: dict[str, Any], impl: Any) -> None:
         t = int(bad[0])
         raise TheoremViolation(
             f"residual {res[t + 1]:.6g} at step {t + 1} > gamma x {res[t]:.6g}"
+        )
+    # without v0 the iteration starts at v_0 = 0 (the same rounding budget as above)
+    v_out, res = call(impl, "averager_value_iteration", r.copy(), W.copy(), g, 30)
+    v_out, res = vector(v_out, n, "v_30"), vector(res, 30, "residuals")
+    x, steps = np.zeros(n), []
+    for _ in range(30):
+        x_next = backup(x)
+        steps.append(_sup(x_next - x))
+        x = x_next
+    if _sup(v_out - x) > 1e-12 * scale or _sup(res - np.array(steps)) > 1e-12 * scale:
+        raise TheoremViolation(
+            f"averager_value_iteration without v0 returned v_30 = {fmt(v_out)} and residuals "
+            f"{fmt(res)}, but 30 backups from v_0 = 0 give {fmt(x)} and residuals "
+            f"{fmt(np.array(steps))}"
         )
 
 
@@ -1344,7 +1428,7 @@ def check_stationary_distribution(ex: dict[str, Any], impl: Any) -> None:
 @st.composite
 def _tile_queries(draw: Any) -> dict[str, Any]:
     rng = np.random.default_rng(draw(seeds))
-    d = draw(st.integers(1, 2))
+    d = draw(st.integers(1, 3))  # up to d = 3: the displacements 1, 3 and 5
     low = rng.uniform(-3, 3, size=d)
     high = low + rng.uniform(0.5, 4, size=d)
     n = draw(st.integers(1, 25))
@@ -1466,7 +1550,8 @@ $\alpha (b - A\theta)$ with $A = \Phi^\top D (\Phi - \gamma P \Phi)$, $b = \Phi^
 for $\Phi$ of full column rank its unique fixed point is $\theta_{TD} = A^{-1} b$, the
 solution of LSTD (the oracle is `numpy.linalg.solve`). The check tests the one-step update,
 the expected (batch) update at a random $\theta$ and at $\theta_{TD}$, and the run along a
-trajectory against these equations written in the check.
+trajectory (from a given $\theta_0$, and from the default $\theta_0 = 0$) against these
+equations written in the check.
 """,
     source="Tsitsiklis and Van Roy (1997), An analysis of temporal-difference learning with function "
     "approximation, Lemma 7 and Theorem 1; Sutton & Barto (2018), sections 9.3 and 9.4, equations "
@@ -1544,6 +1629,11 @@ def check_linear_td(ex: dict[str, Any], impl: Any) -> None:
         theta.copy(),
     )
     _check_linear_td_rows(ex, out, 0.0, "semi_gradient_td0")
+    # without theta0 the run starts at theta_0 = 0
+    out = call(
+        impl, "semi_gradient_td0", Phi[traj], r[traj[:-1]], discount, ex["alpha"]
+    )
+    _check_linear_td_rows({**ex, "theta": np.zeros(p)}, out, 0.0, "semi_gradient_td0")
 
 
 def _check_linear_td_rows(ex: dict[str, Any], out: Any, lam: float, name: str) -> None:
@@ -1598,8 +1688,8 @@ Along a trajectory $s_0, r_1, s_1, \dots$ with discounts $\gamma_t$ ($\gamma$, o
 terminal state), `td_lambda` makes, at every step,
 $z_t = \gamma_{t-1}\lambda z_{t-1} + \phi(s_t)$ ($z_0 = \phi(s_0)$),
 $\delta_t = r_{t+1} + \gamma_t \theta_t^\top\phi(s_{t+1}) - \theta_t^\top\phi(s_t)$ and
-$\theta_{t+1} = \theta_t + \alpha_t \delta_t z_t$, from the given $\theta_0$: equations
-(12.5)-(12.7) of Sutton & Barto. So $\lambda = 0$ is semi-gradient TD(0), and a terminal
+$\theta_{t+1} = \theta_t + \alpha_t \delta_t z_t$, from the given $\theta_0$ (0 by default):
+equations (12.5)-(12.7) of Sutton & Barto. So $\lambda = 0$ is semi-gradient TD(0), and a terminal
 transition ($\gamma_t = 0$) cuts the trace. The check computes the traces itself and tests
 each row of the result against one update of the previous row.
 """,
@@ -1623,6 +1713,10 @@ def check_linear_td_lambda_loop(ex: dict[str, Any], impl: Any) -> None:
         theta.copy(),
     )
     _check_linear_td_rows(ex, out, lam, "td_lambda")
+    # without theta0 the run starts at theta_0 = 0
+    out = call(impl, "td_lambda", Phi[traj], r[traj[:-1]], discount, ex["alpha"], lam)
+    zero = {**ex, "theta": np.zeros(theta.size)}
+    _check_linear_td_rows(zero, out, lam, "td_lambda")
 
 
 @st.composite
@@ -2296,7 +2390,7 @@ the means satisfy $k \sum_i \|\bar z_i\|^2 \sim \chi^2_{nd}$ and, for every unit
 $\sum (u^\top z)^2 \sim \chi^2_{nk}$. The check tests the mean and the directions $e_j$ and
 $(e_i \pm e_j)/\sqrt 2$ (the variances and correlations of $\Sigma$), each tail at
 significance $10^{-8}$, with a fixed seed: a correct sampler fails with probability below
-$2 \cdot 10^{-7}$.
+$2 \cdot 10^{-7}$. Scalar actions are given as an array of shape $(n,)$.
 """,
     source=f"{NOTES}, section 4.2.1 (the stochastic model s_(t+1) = A s_t + B a_t + eps_t); "
     "Anderson (2003), An Introduction to Multivariate Statistical Analysis, section 3.3",
@@ -2314,7 +2408,9 @@ def check_sample_linear_model(ex: dict[str, Any], impl: Any) -> None:
         B.copy(),
         Sigma.copy(),
         s.copy(),
-        a.copy(),
+        a[:, 0].copy()
+        if a.shape[1] == 1
+        else a.copy(),  # scalar actions as an (n,) array
         k,
         np.random.default_rng(ex["seed"]),
     )

@@ -457,7 +457,9 @@ def check_n_step_targets(ex: dict[str, Any], impl: Any) -> None:
     statement=r"""
 $P(i) = p_i^\alpha / \sum_k p_k^\alpha$ is a probability distribution with
 $P(i)/P(j) = (p_i/p_j)^\alpha$: it keeps the order of the priorities, $\alpha = 0$ is uniform
-replay and $\alpha = 1$ is proportional to the priorities.
+replay and $\alpha = 1$ is proportional to the priorities. It depends on the priorities only
+through their ratios: scaling every $p_i$ by the same $c > 0$ leaves it unchanged, even where
+$p_i^\alpha$ itself overflows or underflows.
 """,
     source=f"{NOTES}; {SCHAUL}, equation (1)",
     uses=("per_probabilities",),
@@ -490,6 +492,24 @@ def check_per_probabilities(ex: dict[str, Any], impl: Any) -> None:
         "per_probabilities(alpha=0)",
     )
     _close(uniform, np.full(N, 1.0 / N), 0.0, "per_probabilities with alpha = 0")
+    # P depends on the priorities only through their ratios (the statement's P(i)/P(j) and
+    # sum 1 determine it), so P(c p) = P(p) for every c > 0, also when c p reaches the ends of
+    # float64's range (huge or tiny |delta|), where p_i^alpha itself overflows or underflows.
+    # The ratios span at most 1e12 here, so c p stays within [1e-300, 1e300]; the logs of
+    # such numbers are about 690 in size, so each P errs by about 690 eps more: far below 1e-9.
+    for c in (1e300 / p.max(), 1e-300 / p.min()):
+        scaled = _array(
+            call(impl, "per_probabilities", p * c, alpha),
+            (N,),
+            "per_probabilities(c p)",
+        )
+        _close(
+            scaled,
+            P,
+            0.0,
+            f"per_probabilities(c p) with c = {c:.3g}",
+            f" (P(p), for p = {fmt(p)}, alpha = {alpha!r})",
+        )
 
 
 @theorem(
@@ -674,6 +694,9 @@ def check_sum_tree_invariant(ex: dict[str, Any], impl: Any) -> None:
             f"SumTree.priorities() = {fmt(tree.priorities())}, but the priorities are {fmt(latest)}"
         )
     _check_stratified_sample(tree, latest, ex["batch_size"], ex["seed"])
+    # and with many narrow strata (64 of them), where each draw is pinned to a small
+    # interval of the cumulative priorities
+    _check_stratified_sample(tree, latest, 64, ex["seed"])
 
 
 def _check_stratified_sample(tree: Any, p: np.ndarray, B: int, seed: int) -> None:
@@ -728,7 +751,8 @@ After any priorities are overwritten by $p_i$, walking the sum tree from the roo
 masses $u_k = (k + \tfrac12)\,\sum_i p_i / M$, $k = 0, \dots, M-1$, lands on leaf $i$ exactly
 $M P(i)$ times, $P(i) = p_i / \sum_k p_k$, whenever these are integers: the tree samples the
 prioritized distribution, never a leaf of priority 0, and equal priorities ($\alpha = 0$) give
-uniform sampling.
+uniform sampling. A mass on a boundary $u = \sum_{j<i} p_j$ lands on the leaf $k$ whose interval
+$[\sum_{j<k} p_j, \sum_{j\le k} p_j)$ holds it, and the total on the last leaf of positive priority.
 """,
     source=f"{NOTES}; {SCHAUL}, section 3.3 and appendix B.2.1",
     uses=("SumTree",),
@@ -763,6 +787,32 @@ def check_per_sampling_distribution(ex: dict[str, Any], impl: Any) -> None:
             f"with priorities {fmt(p)}, {M} stratified masses found the leaves {fmt(counts)} times, "
             f"expected M P(i) = {fmt(per_unit * p)}"
         )
+    # Masses on the boundaries of the leaves' intervals, 0 and the total included (where a
+    # stratified draw can land after rounding: SumTree.sample clamps to the total): a mass
+    # u < total lands on the leaf whose interval [c_i, c_i + p_i) holds it, which has p_i > 0;
+    # the total itself on the last leaf of positive priority. Never on a leaf of priority 0,
+    # nor on a padding leaf past the capacity. The prefix sums of integer priorities are exact.
+    cum = np.concatenate([[0.0], np.cumsum(p)])
+    ends = np.asarray(tree.find(cum.copy()))
+    if ends.shape != cum.shape or not np.issubdtype(ends.dtype, np.integer):
+        raise TheoremViolation(
+            f"SumTree.find returned {fmt(ends)}, not {cum.size} leaf indices"
+        )
+    last = int(np.flatnonzero(p)[-1])
+    for u, i in zip(cum.tolist(), ends.tolist(), strict=True):
+        inside = 0 <= i < capacity and (
+            cum[i] <= u < cum[i + 1] if u < total else i == last
+        )
+        if not inside:
+            raise TheoremViolation(
+                f"with priorities {fmt(p)} (cumulative {fmt(cum)}), SumTree.find({u!r}) is leaf "
+                f"{i}, expected "
+                + (
+                    "the leaf whose interval [c_i, c_i + p_i) holds the mass"
+                    if u < total
+                    else f"the last leaf of positive priority, {last}"
+                )
+            )
     uniform = _tree(impl, capacity)
     for i in range(capacity):
         uniform.update(i, 1.0)
@@ -903,7 +953,8 @@ $f$ is odd, so $y(\varepsilon_{\text{in}}, \varepsilon_{\text{out}}) + y(\vareps
 -\varepsilon_{\text{out}}) = 2(x\mu_w + \mu_b)$ exactly, and with $\sigma = 0$ the layer is the
 mean layer. It is linear in $\sigma_w$: $\partial y_j / \partial \sigma_{w,ij} =
 x_i f(\varepsilon_{\text{in},i}) f(\varepsilon_{\text{out},j})$, so a learnable $\sigma$ gets
-a gradient wherever the input and the noise are nonzero.
+a gradient wherever the input and the noise are nonzero; likewise
+$\partial y_j / \partial \sigma_{b,j} = f(\varepsilon_{\text{out},j})$.
 """,
     source=f"{NOTES}; Fortunato et al. (2018), Noisy networks for exploration, equations (9)-(11)",
     uses=("noisy_linear",),
@@ -964,6 +1015,18 @@ def check_noisy_linear_mean(ex: dict[str, Any], impl: Any) -> None:
         scale,
         f"the change of y when sigma_w[{i}, {j}] grows by 1",
         " (x_i f(eps_in_i) f(eps_out_j) in column j, 0 elsewhere)",
+    )
+    # and in sigma_b: dy_j / d sigma_b,j = f(eps_out_j), the bias noise of output j
+    bumped_b = sb.copy()
+    bumped_b[j] += 1.0
+    want = np.zeros(shape)
+    want[..., j] = f_out[j]
+    _close(
+        layer(sw, bumped_b, e_out) - y,
+        want,
+        scale,
+        f"the change of y when sigma_b[{j}] grows by 1",
+        " (f(eps_out_j) in column j, 0 elsewhere)",
     )
 
 

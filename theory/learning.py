@@ -1205,10 +1205,13 @@ def _lambda_return_step(
     gamma: float,
     lambda_: float,
     alpha: float,
+    sequential: bool = False,
 ) -> np.ndarray:
     """V + alpha sum_t 1{S_t = s} (G^lambda_t - V(S_t)), the lambda-returns
     G^lambda_t = R_{t+1} + gamma [(1 - lambda) V(S_{t+1}) + lambda G^lambda_{t+1}] computed
-    from V (the values at the start of the episode), with gamma_T = 0 on the last step."""
+    from V (the values at the start of the episode), with gamma_T = 0 on the last step; with
+    ``sequential``, the updates V(S_t) <- V(S_t) + alpha (G^lambda_t - V(S_t)) one after the
+    other, t = 0, 1, ..., each with the current V(S_t) (the same G^lambda_t)."""
     T = rewards.size
     G = np.zeros(T)
     for t in range(T - 1, -1, -1):
@@ -1219,7 +1222,11 @@ def _lambda_return_step(
                 (1.0 - lambda_) * V[states[t + 1]] + lambda_ * G[t + 1]
             )
     out = V.copy()
-    np.add.at(out, states[:-1], alpha * (G - V[states[:-1]]))
+    if sequential:
+        for t in range(T):
+            out[states[t]] += alpha * (G[t] - out[states[t]])
+    else:
+        np.add.at(out, states[:-1], alpha * (G - V[states[:-1]]))
     return out
 
 
@@ -1260,14 +1267,16 @@ def _check_lambda_return_updates(
         **options,
     )
     H = _history(res, n, S, what, ex["V0"])
+    sequential = bool(options.get("sequential", False))
     for k, (states, rewards) in enumerate(_ladder_episodes(ex, res, n, what)):
-        expected = _lambda_return_step(H[k], states, rewards, g, lam, alpha)
+        expected = _lambda_return_step(H[k], states, rewards, g, lam, alpha, sequential)
         if not _close(
             H[k + 1], expected, (1.0 + alpha * rewards.size) * (_sup(H[k]) + 1.0)
         ):
             raise TheoremViolation(
                 f"in episode {k} (states {states.tolist()}) {what} moves V from {fmt(H[k])} to "
-                f"{fmt(H[k + 1])}, but the offline lambda-return update gives {fmt(expected)}"
+                f"{fmt(H[k + 1])}, but the offline lambda-return update{'s' if sequential else ''} "
+                f"give{'' if sequential else 's'} {fmt(expected)}"
             )
 
 
@@ -1353,7 +1362,7 @@ def check_online_td_lambda_loop(ex: dict[str, Any], impl: Any) -> None:
 
 @theorem(
     id="lambda-return-loop",
-    title="The offline lambda-return algorithm in its summed form makes the forward view's updates",
+    title="The offline lambda-return algorithm makes the forward view's updates, summed or one by one",
     statement=r"""
 Run over whole episodes, the offline $\lambda$-return algorithm in its summed form
 (`lambda_return_prediction` with `sequential=False`) holds $V$ fixed during an episode and
@@ -1362,9 +1371,12 @@ $\Delta(s) = \alpha \sum_t \mathbb 1\{S_t = s\}\big(G^\lambda_t - V(S_t)\big)$, 
 $\lambda$-returns
 $G^\lambda_t = R_{t+1} + \gamma_{t+1}\big[(1-\lambda) V(S_{t+1}) + \lambda G^\lambda_{t+1}\big]$
 of the values $V$ at the start of the episode ($\gamma_T = 0$ at its end): the update that
-offline TD($\lambda$) with accumulating traces makes (`offline-td-lambda-loop`). The check reads
+offline TD($\lambda$) with accumulating traces makes (`offline-td-lambda-loop`). In its
+sequential form (`sequential=True`) it makes, at the end of every episode, the updates
+$V(S_t) \leftarrow V(S_t) + \alpha\big(G^\lambda_t - V(S_t)\big)$ for $t = 0, 1, \dots$ in
+this order, each with the current $V(S_t)$ and the same $\lambda$-returns. The check reads
 each episode off the result (a ladder, whose top state loops, so states recur) and computes
-$V + \Delta$ from the result's own values before the episode.
+both updates from the result's own values before the episode.
 """,
     source=f"Sutton & Barto (1998), section 7.4, equation (7.13); {SB}, sections 12.1 and 12.4",
     uses=("lambda_return_prediction",),
@@ -1372,9 +1384,10 @@ $V + \Delta$ from the result's own values before the episode.
     chapter="td-prediction",
 )
 def check_lambda_return_loop(ex: dict[str, Any], impl: Any) -> None:
-    _check_lambda_return_updates(
-        ex, impl, "lambda_return_prediction", {"sequential": False}
-    )
+    for sequential in (False, True):
+        _check_lambda_return_updates(
+            ex, impl, "lambda_return_prediction", {"sequential": sequential}
+        )
 
 
 @theorem(
@@ -1630,10 +1643,17 @@ def _check_control_bound(
 
 
 def _check_control_converges(
-    ex: dict[str, Any], impl: Any, name: str, n: int, epsilon: Any, error_bound: Any
+    ex: dict[str, Any],
+    impl: Any,
+    name: str,
+    n: int,
+    epsilon: Any,
+    error_bound: Any,
+    replay: Any = None,
 ) -> None:
     """Run ``impl.<name>`` on a tagged chain for ``n`` episodes with step size 1/N(s, a), read
-    its transitions back from the result, and check |Q - Q*| <= ``error_bound(env, transitions, Q0)``."""
+    its transitions back from the result, check that Q is ``replay(Q0, transitions, gamma)``
+    (if given: the updates written out), and that |Q - Q*| <= ``error_bound(env, transitions, Q0)``."""
     env = _chain_env(ex)
     S, A = env.P.shape[:2]
     res = call(
@@ -1649,8 +1669,43 @@ def _check_control_converges(
     )
     Q = matrix(_field(res, "Q", f"{name}(...)"), (S, A), f"{name}(...).Q")
     transitions = _chain_transitions(ex, env, res, n, f"{name}(...)")
+    if replay is not None:
+        _check_replay(name, Q, replay(ex["Q0"], transitions, ex["gamma"]), transitions)
     B = error_bound(env, transitions, ex["Q0"])
     _check_control_bound(name, Q, _optimal_q(env, ex["gamma"]), B, env.terminal, n)
+
+
+def _replay_one_step(
+    Q0: np.ndarray, transitions: list[Transition], gamma: float, sarsa: bool
+) -> np.ndarray:
+    """Q after Q-learning's (or, with ``sarsa``, SARSA's) updates of the consecutive
+    ``transitions``, written out, with step size 1/N(s, a): Q(s, a) += (target - Q(s, a)) / n
+    at the n-th update of (s, a), target r (on the step that ends the episode), else
+    r + gamma max_b Q(s', b) (SARSA: r + gamma Q(s', a') with a' the next step's action)."""
+    Q, N = Q0.astype(float), np.zeros(Q0.shape)
+    for i, (s, a, r, s_next, done) in enumerate(transitions):
+        if done:
+            target = r
+        elif sarsa:
+            target = r + gamma * Q[s_next, transitions[i + 1][1]]
+        else:
+            target = r + gamma * float(Q[s_next].max())
+        N[s, a] += 1.0
+        Q[s, a] += (target - Q[s, a]) / N[s, a]
+    return Q
+
+
+def _check_replay(
+    name: str, Q: np.ndarray, want: np.ndarray, transitions: list[Transition]
+) -> None:
+    # each update is a convex combination of values bounded by the rewards and Q0, so the
+    # rounding errors stay below 1e-9 (1 + the number of updates) times that scale
+    if not _close(Q, want, (1.0 + len(transitions)) * (_sup(want) + 1.0)):
+        raise TheoremViolation(
+            f"after the transitions {transitions[-6:]} (the last of {len(transitions)}) {name} "
+            f"gives Q = {fmt(Q)}, but its updates with step size 1/N(s, a), written out, give "
+            f"{fmt(want)}"
+        )
 
 
 @theorem(
@@ -1666,7 +1721,10 @@ ends, with probability at least $1 - 10^{-9}$, within the error bound $B(s, a)$ 
 $B(s, a) = O\big(\sqrt{\log N(s,a) / N(s,a)}\big)$ once every action has been tried, so
 $Q \to Q^*$. $Q^*$ is value iteration, written out in the check; $B$ is computed from the
 transitions the run made, which its result names (the rewards are tagged so that each
-episode's reward sum identifies its actions and outcomes). The check runs 300 episodes.
+episode's reward sum identifies its actions and outcomes). The check runs 300 episodes, and
+first replays their transitions with the update
+$Q(S, A) \leftarrow Q(S, A) + \frac{1}{N(S, A)}\big(R + \gamma_t \max_a Q(S', a) - Q(S, A)\big)$
+written out: the result must be exactly that $Q$.
 """,
     source=f"{SB}, section 6.5; Watkins and Dayan (1992); Jaakkola, Jordan and Singh (1994); {NOTES}",
     uses=("q_learning",),
@@ -1681,6 +1739,7 @@ def check_q_learning_converges(ex: dict[str, Any], impl: Any) -> None:
         CONVERGENCE_EPISODES,
         ex["epsilon"],
         q_learning_error_bound,
+        lambda Q0, steps, g: _replay_one_step(Q0, steps, g, sarsa=False),
     )
 
 
@@ -1704,7 +1763,10 @@ action is tried infinitely often, and the behaviour becomes greedy in the limit)
 probability at least $1 - 10^{-9}$, within $B(s, a)$ (`sarsa_error_bound`) of $Q^*$: the
 recursion of Q-learning's bound with the bootstrap error of $Q(S', A')$ bounded by
 $B(S', A')$ plus the gap $V^*(S') - Q^*(S', A')$ of the action $A'$ taken, whose average
-tends to $0$ under GLIE, so $Q \to Q^*$. The check runs 300 episodes.
+tends to $0$ under GLIE, so $Q \to Q^*$. The check runs 300 episodes, and first replays
+their transitions with the update
+$Q(S, A) \leftarrow Q(S, A) + \frac{1}{N(S, A)}\big(R + \gamma_t Q(S', A') - Q(S, A)\big)$,
+$A'$ the action taken next, written out: the result must be exactly that $Q$.
 """,
     source=f"{SB}, section 6.4, equation (6.7); Singh, Jaakkola, Littman and Szepesvari (2000), Theorem 1",
     uses=("sarsa",),
@@ -1714,7 +1776,13 @@ tends to $0$ under GLIE, so $Q \to Q^*$. The check runs 300 episodes.
 def check_sarsa_converges(ex: dict[str, Any], impl: Any) -> None:
     epsilon = ref.inverse_schedule(ex["epsilon_scale"], ex["epsilon_offset"])  # GLIE
     _check_control_converges(
-        ex, impl, "sarsa", CONVERGENCE_EPISODES, epsilon, sarsa_error_bound
+        ex,
+        impl,
+        "sarsa",
+        CONVERGENCE_EPISODES,
+        epsilon,
+        sarsa_error_bound,
+        lambda Q0, steps, g: _replay_one_step(Q0, steps, g, sarsa=True),
     )
 
 
@@ -2029,17 +2097,22 @@ def _bias_steps(ex: dict[str, Any], res: Any, what: str) -> list[Transition]:
 
 def _double_q_replays(
     Q0: np.ndarray, steps: list[Transition], alpha: float, gamma: float
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Q_1 + Q_2) / 2 after Double Q-learning's updates of ``steps`` under every sequence of
-    coins (bit t of c says which table step t updates), shape (2^n, S, A); and for each
+    coins (bit t of c says which table step t updates), shape (2^n, S, A); for each
     sequence whether an argmax was a tie (within 1e-12), where an implementation may choose
-    either action."""
+    either action; and for each sequence whether every action taken was greedy in Q_1 + Q_2
+    as the tables stood when it was chosen (within 1e-12: ties split evenly)."""
     n, (S, A) = len(steps), Q0.shape
     C = 1 << n
     coins = (np.arange(C)[:, None] >> np.arange(n)[None, :]) & 1
     Q = np.broadcast_to(Q0, (C, 2, S, A)).copy()
     rows, tie = np.arange(C), np.zeros(C, dtype=bool)
+    greedy = np.ones(C, dtype=bool)
     for t, (s, a, r, s_next, done) in enumerate(steps):
+        both = Q[:, 0, s] + Q[:, 1, s]  # (C, A): the behaviour's values in s
+        top = both.max(axis=1)
+        greedy &= both[:, a] >= top - 1e-12 * (1.0 + np.abs(top))
         i = coins[:, t]
         if done:
             target = np.full(C, r)
@@ -2056,7 +2129,7 @@ def _double_q_replays(
             # ... and the other table values it
             target = r + gamma * Q[rows, 1 - i, s_next, best]
         Q[rows, i, s, a] += alpha * (target - Q[rows, i, s, a])
-    return Q.mean(axis=1), tie
+    return Q.mean(axis=1), tie, greedy
 
 
 @theorem(
@@ -2075,7 +2148,11 @@ estimator, which is not biased upward, $\mathbb E[Q_{3-i}(S', \arg\max_a Q_i(S',
 \max_a \mathbb E[Q_{3-i}(S', a)]$, where the single estimator $\max_a Q_i(S', a)$ of
 Q-learning is (the maximization bias). The check reads the episodes off the result (the
 rewards are tagged so that each episode's reward sum names $B$'s action and outcome) and
-replays them under all $2^n$ coin sequences of their $n \le 14$ steps.
+replays them under all $2^n$ coin sequences of their $n \le 14$ steps. It runs twice: with
+the example's $\varepsilon$, and greedily ($\varepsilon = 0$, from values that make *left*
+greedy in $A$), where the coin sequence must also make every action $A_t$ greedy in
+$Q_1 + Q_2$ as the tables stood when it was chosen: the behaviour policy is
+$\varepsilon$-greedy in $Q_1 + Q_2$.
 """,
     source=f"van Hasselt (2010), Algorithm 1 and Lemma 1; {SB}, section 6.7, equation (6.10), "
     "Example 6.7 and Figure 6.5",
@@ -2084,8 +2161,22 @@ replays them under all $2^n$ coin sequences of their $n \le 14$ steps.
     chapter="double-q",
 )
 def check_double_q_two_estimators(ex: dict[str, Any], impl: Any) -> None:
-    env, Q0 = _bias_env(ex), ex["Q0"]
+    _check_double_q_run(ex, impl, ex["Q0"], ex["epsilon"])
+    # Greedy (epsilon = 0), from values that make left A's greedy action: every episode that
+    # goes left updates B and then bootstraps A from it, and every action must be greedy in
+    # Q_1 + Q_2 as the tables stood (the behaviour policy of van Hasselt's Algorithm 1 and
+    # S&B's box is epsilon-greedy in Q_1 + Q_2).
+    Q0 = ex["Q0"].copy()
+    Q0[_A, 0] = float(Q0[_A].max()) + 1.0
+    _check_double_q_run(ex, impl, Q0, 0.0)
+
+
+def _check_double_q_run(
+    ex: dict[str, Any], impl: Any, Q0: np.ndarray, epsilon: float
+) -> None:
+    env = _bias_env(ex)
     M = Q0.shape[1]
+    what = f"double_q_learning(..., epsilon={epsilon!r})"
     res = call(
         impl,
         "double_q_learning",
@@ -2093,23 +2184,28 @@ def check_double_q_two_estimators(ex: dict[str, Any], impl: Any) -> None:
         ex["n_episodes"],
         np.random.default_rng(ex["seed"]),
         alpha=ex["alpha"],
-        epsilon=ex["epsilon"],
+        epsilon=epsilon,
         gamma=ex["gamma"],
         Q0=Q0.copy(),
     )
-    Q = matrix(
-        _field(res, "Q", "double_q_learning(...)"), (4, M), "double_q_learning(...).Q"
-    )
-    steps = _bias_steps(ex, res, "double_q_learning(...)")
-    replays, tie = _double_q_replays(Q0, steps, ex["alpha"], ex["gamma"])
+    Q = matrix(_field(res, "Q", what), (4, M), f"{what}.Q")
+    steps = _bias_steps(ex, res, what)
+    replays, tie, greedy = _double_q_replays(Q0, steps, ex["alpha"], ex["gamma"])
     distance = np.abs(replays - Q[None]).max(axis=(1, 2))
-    if np.any(distance <= 1e-9 * (1.0 + _sup(Q0) + _sup(env.R_sas))) or np.any(tie):
+    match = distance <= 1e-9 * (1.0 + _sup(Q0) + _sup(env.R_sas))
+    if epsilon == 0.0:
+        match &= greedy
+    if np.any(match) or np.any(tie):
         return  # some coin sequence gives Q (or a tie, which an implementation may break either way)
-    c = int(np.argmin(distance))
+    c = int(
+        np.argmin(np.where(greedy, distance, np.inf) if epsilon == 0.0 else distance)
+    )
+    acts = "" if epsilon else " with every action greedy in Q_1 + Q_2"
     raise TheoremViolation(
-        f"no sequence of coins makes Double Q-learning's updates of the {len(steps)} steps {steps} give "
-        f"Q = {fmt(Q)}; the closest, coins {[(c >> t) & 1 for t in range(len(steps))]}, gives "
-        f"{fmt(replays[c])}"
+        f"no sequence of coins makes Double Q-learning's updates of the {len(steps)} steps {steps}"
+        f"{acts} give {what}.Q = {fmt(Q)}; the closest, coins "
+        f"{[(c >> t) & 1 for t in range(len(steps))]}, gives {fmt(replays[c])}"
+        + ("" if greedy[c] else " (and acts non-greedily)")
     )
 
 

@@ -208,7 +208,20 @@ def _negamax_examples(draw: Any) -> dict[str, Any]:
         if draw(st.integers(0, 9)) == 0
         else draw(st.lists(st.integers(0, 8), min_size=2, max_size=9))
     )
+    # 8 of the alpha-beta windows (alpha < beta) on the payoffs' grid, in a random order;
+    # the ends -2 and 2 lie beyond every payoff, as infinite ones would (and replay as
+    # Python, which inf does not)
+    ex["windows"] = draw(st.permutations(_WINDOWS))[:8]
+    # and a deeper tree for them, its payoffs mixing both grids (bounds and exact values
+    # then differ more often)
+    ex["window_tree"] = draw(
+        _tree(5, st.sampled_from([-1.0, -0.5, 0.0, 0.25, 0.5, 1.0]))
+    )
     return ex
+
+
+_WINDOW_ENDS = (-2.0, -1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0, 2.0)
+_WINDOWS = [(a, b) for a in _WINDOW_ENDS for b in _WINDOW_ENDS if a < b]
 
 
 @st.composite
@@ -444,6 +457,86 @@ def check_best_action_ties(ex: dict[str, Any], impl: Any) -> None:
         )
 
 
+# ---------------------------------------------------------------------------- rollouts
+#: random-rollout-is-uniform: rollouts per example, and the bound on the probability that a
+#: correct implementation fails one example (Hoeffding, union bound over the leaves).
+ROLLOUTS, ROLLOUT_DELTA = 1000, 1e-6
+
+
+@st.composite
+def _rollout_examples(draw: Any) -> dict[str, Any]:
+    return {
+        "tree": draw(_tree(3, st.just(0.0))),  # the shape; the leaves are relabelled
+        "n_players": draw(st.sampled_from([1, 2])),
+        "start": draw(st.integers(0, 3)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+    }
+
+
+def _labelled(tree: Any, counter: list[int]) -> Any:
+    """The tree with its leaves replaced by 0.5, 1.5, 2.5, ... in depth-first order."""
+    if not isinstance(tree, list):
+        counter[0] += 1
+        return counter[0] - 0.5
+    return [_labelled(sub, counter) for sub in tree]
+
+
+@theorem(
+    id="random-rollout-is-uniform",
+    title="A random rollout ends at each leaf with the product of 1/(number of moves) on its path",
+    statement=r"""
+The default simulation policy plays a uniformly random legal move at every position until
+the game ends and returns the payoff to player 0, so from a position $s$ it ends at a leaf
+$\ell$ below $s$ with probability $\prod_{u} 1 / |A(u)|$ over the positions $u$ on the path
+from $s$ to $\ell$ (and at once, with its outcome, when $s$ is terminal). Checked on random
+trees (depth $\le 3$, branching $\le 3$, one or two players, each leaf paying its own
+label), from the root or one of its children: each of $M = 1000$ rollouts returns a leaf's
+payoff, and each leaf's frequency is within $\sqrt{\ln(2L/\delta)/(2M)}$ of its
+probability (Hoeffding with a union bound over the $L \le 27$ leaves, $\delta = 10^{-6}$: a
+correct implementation fails an example with probability at most $10^{-6}$).
+""",
+    source=f"{NOTES} (the simulation phase); {BROWNE}; Hoeffding (1963), Theorem 2",
+    uses=("random_rollout",),
+    strategy=_rollout_examples(),
+    chapter="mcts",
+)
+def check_random_rollout(ex: dict[str, Any], impl: Any) -> None:
+    tree = _labelled(ex["tree"], [0])
+    game = ref.TreeGame(tree, ex["n_players"])
+    start: tuple[int, ...] = (
+        () if ex["start"] == 0 else ((ex["start"] - 1) % len(tree),)
+    )
+    top = tree if not start else tree[start[0]]
+    probs: dict[float, float] = {}
+    stack: list[tuple[Any, float]] = [(top, 1.0)]
+    while stack:
+        node, p = stack.pop()
+        if isinstance(node, list):
+            stack += [(sub, p / len(node)) for sub in node]
+        else:
+            probs[float(node)] = p
+    rng = np.random.default_rng(ex["seed"])
+    counts = dict.fromkeys(probs, 0)
+    where = f"random_rollout from {start} of the tree {tree!r}"
+    for i in range(ROLLOUTS):
+        g = call(impl, "random_rollout", game, start, rng)
+        if g not in counts:
+            raise TheoremViolation(
+                f"{where}: rollout {i} returned {g!r}, the payoff of no leaf below {start} "
+                f"(those are {sorted(counts)})"
+            )
+        counts[g] += 1
+    radius = math.sqrt(math.log(2 * len(probs) / ROLLOUT_DELTA) / (2 * ROLLOUTS))
+    for leaf, p in probs.items():
+        freq = counts[leaf] / ROLLOUTS
+        if abs(freq - p) > radius:
+            raise TheoremViolation(
+                f"{where}: {ROLLOUTS} rollouts ended at the leaf paying {leaf} with frequency "
+                f"{freq:.4f}; uniformly random moves end there with probability {p:.4f} "
+                f"(Hoeffding allows {radius:.4f}, failure probability {ROLLOUT_DELTA:g})"
+            )
+
+
 # ---------------------------------------------------------------------------- UCT = UCB1
 @theorem(
     id="uct-at-the-root-is-ucb1",
@@ -596,7 +689,9 @@ measured: no miss in 3600 trees). The budget matters: the mean backs up the exac
 the exploratory moves below too, so after $B_k$ simulations alone PUCT missed at 45
 positions of 1500 random trees; and with payoffs in steps of $\frac14$ even the larger
 budget can miss (one player, `[0, 0.75, [0, [0, 0, [0, 1]]]]`: 110 simulations prefer the
-sure $0.75$ to the $1$ hidden at depth 4).
+sure $0.75$ to the $1$ hidden at depth 4). And after the first $B_k$ simulations every node
+visited once has $Q$ equal to the exact value of its position to the player who moved into
+it: its one simulation ended there, expanding it, and backed up its exact value.
 """,
     source=f"{SILVER} (PUCT selection, value network in place of rollouts); Silver et al. (2018), "
     f"AlphaZero; {NOTES}",
@@ -637,6 +732,9 @@ def check_puct_exact(ex: dict[str, Any], impl: Any) -> None:
                 f"after {explore} simulations from {path} (k = {k} moves, uniform prior) PUCT left moves "
                 f"{np.flatnonzero(N == 0).tolist()} unvisited (counts {fmt(N)})"
             )
+        _check_single_visits(
+            root, sub, n_players, f"after {explore} simulations from {path}"
+        )
         budget = max(explore, PUCT_BUDGET_PER_NODE * _size(sub))
         root = call(
             impl,
@@ -658,6 +756,28 @@ def check_puct_exact(ex: dict[str, Any], impl: Any) -> None:
                 f"at {path} PUCT with exact values chose move {a} (counts {fmt(N)}); the moves' values "
                 f"to the player moving are {values}, optimal {sorted(best)}"
             )
+
+
+def _check_single_visits(root: Any, tree: Any, n_players: int, what: str) -> None:
+    """Every node below ``root`` visited once holds the one value backed up through it: a
+    node is expanded (or found terminal) on its first visit, which ends there, so with the
+    exact evaluator its Q is the exact minimax value of its position to its mover."""
+    stack: list[tuple[tuple[int, ...], Any]] = [((), root)]
+    while stack:
+        path, node = stack.pop()
+        if path:
+            n, q = _node_stats(node, f"{what}, the node at {path}")
+            sub = tree
+            for a in path:
+                sub = sub[a]
+            v = minimax(sub, n_players, len(path))
+            want = v if _movers(path, n_players)[-1] == 0 else -v
+            if n == 1 and abs(q - want) > 1e-12:
+                raise TheoremViolation(
+                    f"{what}, the node at {path}, visited once, has Q = {q!r}: the exact value "
+                    f"of its position to the player who moved into it is {want!r}"
+                )
+        stack += [((*path, a), k) for a, k in getattr(node, "children", {}).items()]
 
 
 def _negated(tree: Any) -> Any:
@@ -715,7 +835,14 @@ Negamax, $v(s) = \max_a \sigma\, v(s_a)$ ($\sigma = -1$ when the player to move 
 with alpha-beta pruning and a transposition table returns the minimax value of plain
 minimax, and `optimal_actions` the set of moves that attain it, at every position of random
 game trees (depth $\le 4$, branching $\le 3$, one or two players) and at random tic-tac-toe
-positions; tic-tac-toe's value from the empty board is $0$, a draw.
+positions; tic-tac-toe's value from the empty board is $0$, a draw. With a window
+$\alpha < \beta$ it fails soft: the value $v$ it returns is exact if $\alpha < v < \beta$,
+an upper bound on $v^*$ if $v \le \alpha$ and a lower bound if $v \ge \beta$, also when one
+transposition table is shared by searches with different windows (whose stored bounds are
+then reused), as checked at every position of random trees of depth $\le 5$ for 8 random
+windows in a random order and then the whole one, with
+ends in $\{-2, -1, -\frac12, -\frac14, 0, \frac14, \frac12, \frac34, 1, 2\}$ ($\pm 2$ lie
+beyond every payoff, as $\pm\infty$ would).
 """,
     source="Knuth and Moore (1975), An analysis of alpha-beta pruning; Russell & Norvig (2020), "
     f"sections 5.2-5.3 (tic-tac-toe is a draw); {NOTES}",
@@ -755,6 +882,31 @@ def check_negamax(ex: dict[str, Any], impl: Any) -> None:
                         f"optimal_actions at {path} with tol = {tol!r} = {sorted(got_set)}; the "
                         f"moves' values {values} make {sorted(best)} optimal"
                     )
+    # Fail-soft windows, one table shared by every window: the stored bounds get reused.
+    wtree = ex["window_tree"]
+    wgame = ref.TreeGame(wtree, n_players)
+    wanted = {}
+    for path, sub in _nodes(wtree):
+        v = minimax(sub, n_players, len(path))
+        wanted[path] = v if wgame.to_play(path) == 0 else -v
+    table_windows: dict[Any, Any] = {}
+    for alpha, beta in [*ex["windows"], (-2.0, 2.0)]:  # then the whole window
+        for path, want in wanted.items():
+            got = float(
+                call(impl, "negamax", wgame, path, alpha, beta, table=table_windows)
+            )
+            if got <= alpha:
+                ok, what = want <= got + 1e-12, "an upper bound on"
+            elif got >= beta:
+                ok, what = want >= got - 1e-12, "a lower bound on"
+            else:
+                ok, what = abs(got - want) <= 1e-12, "equal to"
+            if not ok:
+                raise TheoremViolation(
+                    f"negamax at {path} of tree {wtree!r} ({n_players} players) with the "
+                    f"window ({alpha}, {beta}) (the table shared with the windows before) = "
+                    f"{got!r}, which must be {what} the minimax value {want!r}"
+                )
     game_ttt = call(impl, "TicTacToe")
     state: tuple[int, ...] = (0,) * 9
     for i in ex["tictactoe_moves"]:
@@ -982,7 +1134,8 @@ the board is full; the payoff is $+1$ to the winner, $-1$ to the loser, $0$ to b
 draw. Checked move by move on random games against a board written in the check, whose
 winner is found by scanning every line of each of the four directions for four equal stones:
 the state, `winner`, `is_terminal`, `legal_actions` (the columns that are not full, none once
-the game is over), `to_play` and `outcome` agree with it at every position.
+the game is over), `to_play` and `outcome` agree with it at every position, `render` draws
+it (row 0 at the top, `.` empty, `X` and `O` the players' stones), and `n_players` is 2.
 """,
     source=f"{ALLIS}; {NOTES}",
     uses=("ConnectFour",),
@@ -992,6 +1145,11 @@ the game is over), `to_play` and `outcome` agree with it at every position.
 def check_connect_four(ex: dict[str, Any], impl: Any) -> None:
     rows, cols = ex["rows"], ex["cols"]
     game = call(impl, "ConnectFour", rows=rows, cols=cols)
+    if getattr(game, "n_players", None) != 2:
+        raise TheoremViolation(
+            f"ConnectFour(rows={rows}, cols={cols}).n_players = "
+            f"{getattr(game, 'n_players', None)!r}, not 2"
+        )
     state = game.initial_state()
     board = [[0] * cols for _ in range(rows)]  # row 0 at the top
     played: list[int] = []
@@ -1007,6 +1165,12 @@ def check_connect_four(ex: dict[str, Any], impl: Any) -> None:
         if w is not None and w != 1 - player:
             raise TheoremViolation(
                 f"{where}: the rules let the game go on after a line"
+            )
+        drawn = "\n".join("".join(".XO"[x] for x in row) for row in board)
+        if game.render(state) != drawn:
+            raise TheoremViolation(
+                f"{where}: render gives\n{game.render(state)}\nnot the board, row 0 at the "
+                f"top, . empty, X and O the players' stones:\n{drawn}"
             )
         full = all(board[0])
         got_w = game.winner(state)
@@ -1043,6 +1207,291 @@ def check_connect_four(ex: dict[str, Any], impl: Any) -> None:
         board[r][c] = player + 1
         played.append(c)
         state = game.next_state(state, c)
+
+
+# ---------------------------------------------------------------------------- MDPs as games
+PUTERMAN = (
+    "Puterman (1994), Markov Decision Processes, section 4.5 (backward induction)"
+)
+
+
+@st.composite
+def _mdp_game_examples(draw: Any) -> dict[str, Any]:
+    S, A = draw(st.integers(1, 4)), draw(st.integers(1, 3))
+    row = st.lists(st.integers(0, S - 1), min_size=A, max_size=A)
+    rewards = st.lists(st.integers(-3, 3), min_size=A, max_size=A)
+    return {
+        "next": draw(st.lists(row, min_size=S, max_size=S)),
+        "rewards": draw(st.lists(rewards, min_size=S, max_size=S)),
+        "gamma": draw(st.sampled_from([0.0, 0.5, 0.9, 1.0])),
+        "start": draw(st.integers(0, S - 1)),
+        # at most 3^5 = 243 plays, every one of them walked
+        "horizon": draw(st.integers(0, 5)),
+    }
+
+
+@theorem(
+    id="mdp-game-is-backward-induction",
+    title="A deterministic MDP played as a one-player game over H steps is worth V_H(s0)",
+    statement=r"""
+For a deterministic MDP (each $P_{sa}$ puts mass 1 on one successor $f(s, a)$), `MDPGame`
+over a horizon $H$ is the one-player game whose state after the moves $a_0, \dots, a_{t-1}$
+from $s_0$ is $(s_t, H - t, \sum_{u < t} \gamma^u R(s_u, a_u), \gamma^t)$ with
+$s_{u+1} = f(s_u, a_u)$; every action is legal until no steps are left, and then the game
+ends with the discounted return as its payoff. So the best payoff over all $A^H$ plays is
+the $H$-step optimal value of backward induction, $V_0 = 0$,
+$V_h(s) = \max_a R(s, a) + \gamma V_{h-1}(f(s, a))$, at $s_0$. Checked on random
+deterministic MDPs ($S \le 4$, $A \le 3$, integer rewards in $[-3, 3]$,
+$\gamma \in \{0, 0.5, 0.9, 1\}$, $H \le 5$) by walking every play: the states, `to_play`,
+`legal_actions`, `is_terminal` and `outcome` agree with the play written out in the check
+(to $10^{-12}$, the rounding of a sum of at most 5 terms of size at most 3), and the best
+payoff is $V_H(s_0)$ (to $10^{-9}$).
+""",
+    source=f"{PUTERMAN}; {NOTES}",
+    uses=("MDPGame",),
+    strategy=_mdp_game_examples(),
+    chapter="mcts",
+)
+def check_mdp_game(ex: dict[str, Any], impl: Any) -> None:
+    nxt, R = np.array(ex["next"]), np.array(ex["rewards"], dtype=float)
+    gamma, s0, H = float(ex["gamma"]), int(ex["start"]), int(ex["horizon"])
+    S, A = R.shape
+    P = np.zeros((S, A, S))
+    P[np.arange(S)[:, None], np.arange(A)[None, :], nxt] = 1.0
+    game = call(impl, "MDPGame", ref.TabularMDP(P, R, gamma), s0, H)
+    what = (
+        f"MDPGame(start={s0}, horizon={H}) of the MDP with successors {nxt.tolist()}, "
+        f"rewards {R.tolist()} and gamma = {gamma}"
+    )
+    if getattr(game, "n_players", None) != 1:
+        raise TheoremViolation(f"{what} has n_players = {game.n_players!r}, not 1")
+    V = np.zeros(S)  # backward induction, V_0 = 0
+    for _ in range(H):
+        V = (R + gamma * V[nxt]).max(axis=1)
+    best = -math.inf
+    stack: list[tuple[tuple[int, ...], Any]] = [((), game.initial_state())]
+    while stack:
+        moves, state = stack.pop()
+        s, g, d = s0, 0.0, 1.0  # the play written out
+        for a in moves:
+            s, g, d = int(nxt[s, a]), g + d * R[s, a], d * gamma
+        t = len(moves)
+        where = f"{what}, after the actions {list(moves)}"
+        want = (s, H - t, g, d)
+        if (
+            not isinstance(state, tuple)
+            or len(state) != 4
+            or tuple(state[:2]) != want[:2]
+            or not np.allclose(state[2:], want[2:], rtol=0, atol=1e-12)
+        ):
+            raise TheoremViolation(
+                f"{where}: the state is {state!r}; (s_t, steps left, discounted return, "
+                f"gamma^t) = {want!r}"
+            )
+        legal = tuple(game.legal_actions(state))
+        want_legal = () if t == H else tuple(range(A))
+        if legal != want_legal:
+            raise TheoremViolation(
+                f"{where}: legal_actions = {legal}, not {want_legal}"
+            )
+        if game.to_play(state) != 0:
+            raise TheoremViolation(f"{where}: to_play = {game.to_play(state)!r}, not 0")
+        if game.is_terminal(state) != (t == H):
+            raise TheoremViolation(
+                f"{where}: is_terminal = {game.is_terminal(state)!r} with {H - t} steps left"
+            )
+        if t == H:
+            pay = float(game.outcome(state, 0))
+            if abs(pay - g) > 1e-12:
+                raise TheoremViolation(
+                    f"{where}: the payoff is {pay!r}, the discounted return {g!r}"
+                )
+            best = max(best, pay)
+        else:
+            stack += [((*moves, a), game.next_state(state, a)) for a in legal]
+    if abs(best - V[s0]) > 1e-9:
+        raise TheoremViolation(
+            f"{what}: the best payoff over every play is {best!r}; backward induction gives "
+            f"V_{H}(s0) = {V[s0]!r}"
+        )
+
+
+# ---------------------------------------------------------------------------- judging a player
+def _tree_policy(tree: Any, k: int) -> Any:
+    """A deterministic player on an explicit tree: at the path s it plays move
+    (k + sum_i (i + 1)(s_i + 1)) mod (number of moves)."""
+
+    def policy(state: tuple[int, ...]) -> int:
+        node = tree
+        for a in state:
+            node = node[a]
+        return (k + sum((i + 1) * (a + 1) for i, a in enumerate(state))) % len(node)
+
+    return policy
+
+
+def _every_game(
+    tree: Any, path: tuple[int, ...], player: int, policy: Any, perfect: bool
+) -> list[float]:
+    """The payoffs to ``player`` of every game of the two-player ``tree`` from ``path`` in
+    which ``player`` follows ``policy`` and the opponent plays any move (``perfect``: any
+    move of maximal minimax value to it), one entry per game, by brute force."""
+    node = tree
+    for a in path:
+        node = node[a]
+    if not isinstance(node, list):
+        return [float(node) if player == 0 else -float(node)]
+    mover = len(path) % 2
+    if mover == player:
+        moves = [policy(path)]
+    elif perfect:
+        values = [minimax(sub, 2, len(path) + 1) for sub in node]
+        values = values if mover == 0 else [-v for v in values]
+        moves = [a for a, v in enumerate(values) if v == max(values)]
+    else:
+        moves = list(range(len(node)))
+    return [
+        x for a in moves for x in _every_game(tree, (*path, a), player, policy, perfect)
+    ]
+
+
+def _nim_reachable(heaps0: tuple[int, ...]) -> dict[tuple[Any, int], int]:
+    """Every Nim state reachable from (heaps0, 0), with its distance in moves: (h, p) with
+    h <= heaps0 heap by heap, d heaps changed and T objects taken is reached in exactly
+    m moves for every m in [d, T] (a heap's objects taken in one move or several), so it
+    is reachable when m = p (mod 2) for one of them, at distance the least such m."""
+    out = {}
+    for h in _boxes(heaps0):
+        d = sum(x != y for x, y in zip(h, heaps0, strict=True))
+        T = sum(heaps0) - sum(h)
+        for p in (0, 1):
+            m = d if d % 2 == p else d + 1
+            if m <= T or (d == 0 and p == 0):
+                out[(h, p)] = m
+    return out
+
+
+def _boxes(top: tuple[int, ...]) -> list[tuple[int, ...]]:
+    if not top:
+        return [()]
+    return [(x, *rest) for x in range(top[0] + 1) for rest in _boxes(top[1:])]
+
+
+@st.composite
+def _worst_case_examples(draw: Any) -> dict[str, Any]:
+    return {
+        "tree": draw(_tree(4, _leaves(draw))),
+        "policy": draw(st.integers(0, 5)),
+        "heaps": draw(st.lists(st.integers(0, 3), min_size=1, max_size=3)),
+    }
+
+
+@theorem(
+    id="worst-case-is-every-game",
+    title="A deterministic player's worst case is the minimum over every game an opponent can make it play",
+    statement=r"""
+For a deterministic player $\pi$ (a function from positions to moves) and a two-player game,
+`worst_case(game, policy, player)` is $(\min_g u(g), |G|)$ over the set $G$ of every game
+$g$ from the initial position in which `player` plays $\pi$ and the opponent any legal move,
+$u(g)$ the payoff to `player`; with `replies` it is the same over the games where the
+opponent plays only the moves `replies` offers, and `worst_cases` gives it as each player
+against every opponent ($\texttt{"any"}$) and every perfect one ($\texttt{"perfect"}$: the
+moves of maximal minimax value), in the order (0, any), (0, perfect), (1, any),
+(1, perfect), calling $\pi$ once per position it is asked about. And `reachable_states` is
+every position reachable from the initial one, each once, the initial one first and in
+order of distance. Checked on random two-player trees (depth $\le 4$, branching $\le 3$)
+against the list of every game written out by brute force and the check's own minimax,
+and for `reachable_states` also on Nim with up to 3 heaps of up to 3, where a position
+$(h, p)$ with $h \le h^0$ heap by heap, $d$ heaps changed and $T$ objects taken is reached
+in exactly $m$ moves for every $m \in [d, T]$.
+""",
+    source=f"{NOTES}; Russell & Norvig (2020), section 5.2 (game trees); {BOUTON}",
+    uses=("worst_case", "worst_cases", "reachable_states"),
+    strategy=_worst_case_examples(),
+    chapter="mcts",
+)
+def check_worst_case(ex: dict[str, Any], impl: Any) -> None:
+    tree, k = ex["tree"], int(ex["policy"])
+    game = ref.TreeGame(tree, 2)
+    policy = _tree_policy(tree, k)
+    asked: list[tuple[int, ...]] = []
+
+    def counted(state: tuple[int, ...]) -> int:
+        asked.append(state)
+        return policy(state)
+
+    want: dict[tuple[int, str], tuple[float, int]] = {}
+    for player in (0, 1):
+        for who in ("any", "perfect"):
+            games = _every_game(tree, (), player, policy, who == "perfect")
+            want[(player, who)] = (min(games), len(games))
+    for player in (0, 1):
+        where = f"worst_case of the player {k} as player {player} on the tree {tree!r}"
+        asked.clear()
+        got = tuple(call(impl, "worst_case", game, counted, player))
+        if got != want[(player, "any")]:
+            raise TheoremViolation(
+                f"{where} = {got!r}; every game written out gives (worst payoff, games) = "
+                f"{want[(player, 'any')]!r}"
+            )
+        if len(asked) != len(set(asked)):
+            raise TheoremViolation(
+                f"{where} asked the player about the same position twice: {asked}"
+            )
+        first = call(impl, "worst_case", game, policy, player, lambda s: (0,))
+        games = _first_reply_games(tree, (), player, policy)
+        if tuple(first) != (min(games), len(games)):
+            raise TheoremViolation(
+                f"{where}, against the opponent who always plays move 0, = {tuple(first)!r}; "
+                f"its games give {(min(games), len(games))!r}"
+            )
+    got_all = call(impl, "worst_cases", game, policy)
+    if list(got_all) != list(want) or {a: tuple(b) for a, b in got_all.items()} != want:
+        raise TheoremViolation(
+            f"worst_cases of the player {k} on the tree {tree!r} = {got_all!r}; every game "
+            f"written out gives {want!r}"
+        )
+    # reachable_states: on the tree every path, on Nim the closed form
+    paths = [p for p, _ in _nodes(tree)]
+    heaps = tuple(int(h) for h in ex["heaps"])
+    nim = ref.Nim(heaps)
+    for g, distance, name in (
+        (game, {p: len(p) for p in paths}, f"the tree {tree!r}"),
+        (nim, _nim_reachable(heaps), f"Nim{heaps}"),
+    ):
+        states = list(call(impl, "reachable_states", g))
+        if (
+            not states
+            or states[0] != g.initial_state()
+            or len(states) != len(set(states))
+            or set(states) != set(distance)
+        ):
+            missing = sorted(set(distance) - set(states), key=str)
+            extra = sorted(set(states) - set(distance), key=str)
+            raise TheoremViolation(
+                f"reachable_states of {name} = {states!r}: it must list each of the "
+                f"{len(distance)} reachable positions once, the initial one first "
+                f"(missing {missing}, not reachable {extra})"
+            )
+        d = [distance[s] for s in states]
+        if d != sorted(d):
+            raise TheoremViolation(
+                f"reachable_states of {name} lists {states!r}, at distances {d} from the "
+                "initial position: not breadth-first"
+            )
+
+
+def _first_reply_games(
+    tree: Any, path: tuple[int, ...], player: int, policy: Any
+) -> list[float]:
+    """The payoffs of every game where the opponent always plays move 0."""
+    node = tree
+    for a in path:
+        node = node[a]
+    if not isinstance(node, list):
+        return [float(node) if player == 0 else -float(node)]
+    a = policy(path) if len(path) % 2 == player else 0
+    return _first_reply_games(tree, (*path, a), player, policy)
 
 
 # ---------------------------------------------------------------------------- AlphaZero's helpers

@@ -398,6 +398,33 @@ def _check_stopping_residual(name: str, ex: dict[str, Any], res: Any) -> None:
                 f"value_iteration(tol = {eps:.6g}) made {res.iterations} sweeps with residuals "
                 f"{fmt(residuals)}: one per sweep, stopping at the first below {threshold:.6g}"
             )
+    if name == "gauss_seidel_value_iteration":
+        _check_gauss_seidel_changes(mdp, res, residuals)
+
+
+def _check_gauss_seidel_changes(mdp: Any, res: Any, residuals: np.ndarray) -> None:
+    """Gauss-Seidel's residuals are one per sweep, each the sup-norm change of its in-place
+    sweep from V = 0, replayed here on the dense P of the oracle. Both replay the same
+    contraction, so they agree to rounding: 1e-9 relative to the value scale."""
+    if residuals.size != int(res.iterations):
+        raise TheoremViolation(
+            f"gauss_seidel_value_iteration made {res.iterations} sweeps but recorded "
+            f"{residuals.size} residuals: {fmt(residuals)}"
+        )
+    P, R, g = orc.transitions(mdp), mdp.R, mdp.gamma
+    V = np.zeros(mdp.n_states)
+    slack = tolerance(mdp, 1e-9)
+    for k, recorded in enumerate(residuals):
+        change = 0.0
+        for s in range(mdp.n_states):
+            best = float(np.max(R[s] + g * (P[s] @ V)))
+            change = max(change, abs(best - V[s]))
+            V[s] = best
+        if abs(recorded - change) > slack:
+            raise TheoremViolation(
+                f"sweep {k} of gauss_seidel_value_iteration changed V by {change:.9g} "
+                f"(sup norm, replayed from V = 0), but its residuals[{k}] = {recorded:.9g}"
+            )
 
 
 def _check_near_optimal(name: str, ex: dict[str, Any], res: Any) -> None:
@@ -432,7 +459,8 @@ fixed point $V^*$; `gauss_seidel_value_iteration(mdp, tol=epsilon)`, certified b
 ordinary backup with $\|T V - V\|_\infty < \varepsilon (1-\gamma) / (2\gamma)$, returns $T V$
 with $\|T V - V^*\|_\infty < \varepsilon / 2$ and a policy $\pi$ with
 $V^\pi(s) \ge V^*(s) - \varepsilon$ for every state; so does the call with the default
-$\varepsilon = 10^{-8}$.
+$\varepsilon = 10^{-8}$. Its `residuals` are one per sweep, each the change
+$\max_s |V_{\text{new}}(s) - V_{\text{old}}(s)|$ of that in-place sweep.
 """,
     source="Puterman (1994), section 6.3.3 and Theorem 6.3.1; Sutton & Barto (2018), section 4.5",
     uses=("gauss_seidel_value_iteration",),

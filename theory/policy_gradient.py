@@ -812,8 +812,14 @@ def check_ppo_clip(ex: dict[str, Any], impl: Any) -> None:
     # Central differences with step h: exact on each linear piece up to rounding 4 eps |rA| / h;
     # points within 2h of a kink (1 +- eps) or of r = 0 are skipped, and r = 1 is always tested.
     h = 1e-6
-    rr = np.concatenate([r, np.ones(n)])
-    AA = np.concatenate([A, A])
+    # The example's ratios, r = 1, and a grid of ratios over [0.05, 3] with advantages of both
+    # signs, so that every piece of the objective (each side of each kink, with A > 0 and A < 0)
+    # is tested whatever the example's ratios are.
+    grid = np.linspace(0.05, 3.0, 60)
+    size = 1.0 + float(np.max(np.abs(A)))
+    grid_A = np.repeat([-1.0, 1.0, -size, size], grid.size)
+    rr = np.concatenate([r, np.ones(n), np.tile(grid, 4)])
+    AA = np.concatenate([A, A, grid_A])
     far = (
         (np.abs(rr - (1 - eps)) > 2 * h)
         & (np.abs(rr - (1 + eps)) > 2 * h)

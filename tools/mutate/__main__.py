@@ -547,14 +547,20 @@ def mark_equivalents(
     results: list[SessionResult], entries: list[dict[str, str]]
 ) -> list[Mutant]:
     """Survivors listed as equivalent become "equivalent"; listed mutants that were killed are returned."""
+    # an entry with a "scope" (the top-level function or class) matches only there: the
+    # same line can be equivalent in one definition and not in another
     index = {
-        (e["module"], e["original"].strip(), e["mutated"].strip()): e["reason"]
+        (e["module"], e.get("scope"), e["original"].strip(), e["mutated"].strip()): e[
+            "reason"
+        ]
         for e in entries
     }
     wrongly_listed = []
     for result in results:
         for m in result.mutants:
-            reason = index.get((m.module, m.original, m.mutated))
+            reason = index.get((m.module, m.scope, m.original, m.mutated))
+            if reason is None:
+                reason = index.get((m.module, None, m.original, m.mutated))
             if reason is None:
                 continue
             m.reason = reason
