@@ -144,7 +144,8 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
     "bug_q_learning_bootstraps_terminal.py": (
         "q_learning",
         {"q-learning-converges"},
-        "after 300 episodes q_learning gives Q",
+        # the replay of its updates with step size 1/N(s, a) fails first
+        "but its updates with step size 1/N(s, a), written out, give",
     ),
     "bug_mc_every_visit.py": (
         "mc_prediction",
@@ -236,7 +237,8 @@ BUGS: dict[str, tuple[str, set[str], str]] = {
     "bug_ppo_max.py": (
         "ppo_clip_objective",
         {"ppo-clip", "ppo-clip-objective-matches-reference"},
-        "> r A",
+        # the derivative on the fixed grid of ratios (r = 0.05, A = -1) fails first
+        "d/dr ppo_clip_objective at r = ",
     ),
     "bug_reinforce_baseline_added.py": (
         "reinforce_loss",

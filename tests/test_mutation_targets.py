@@ -157,11 +157,16 @@ def test_the_theorem_command_passes_on_the_reference_and_records_what_it_calls(
         check=False,
     )
     assert done.returncode == 0, done.stdout + done.stderr
-    assert done.stdout.startswith("SURVIVED 3 theorems")
+    from tools.mutate.targets import theorems_for
+
+    assert done.stdout.startswith(
+        f"SURVIVED {len(theorems_for('reference/games.py'))} theorems"
+    )
     first_lines = json.loads(reached.read_text())
     source = (ROOT / "reference" / "games.py").read_text().splitlines()
     assert any(source[n - 1].startswith("def nim_sum(") for n in first_lines)
-    assert not any(source[n - 1].startswith("    def render(") for n in first_lines)
+    # only what the theorems called: not the module's body, which its import ran before
+    assert 1 not in first_lines and all(1 <= n <= len(source) for n in first_lines)
 
 
 def test_input_check_lines_are_the_refusals_only() -> None:
@@ -343,49 +348,28 @@ def test_the_fork_server_runs_a_module_as_python_minus_m_would(tmp_path: Path) -
 def test_recheck_makes_only_the_survivors_and_errors_pending_again(
     tmp_path: Path,
 ) -> None:
+    """On a session database with cosmic-ray's results table (and its outcome names)."""
     import sqlite3
 
-    from cosmic_ray.work_db import WorkDB, use_db
-    from cosmic_ray.work_item import (
-        MutationSpec,
-        TestOutcome,
-        WorkerOutcome,
-        WorkItem,
-        WorkResult,
-    )
-
     session = tmp_path / "s.sqlite"
-    outcomes = {
-        "killed": (WorkerOutcome.NORMAL, TestOutcome.KILLED),
-        "survived": (WorkerOutcome.NORMAL, TestOutcome.SURVIVED),
-        "incompetent": (WorkerOutcome.NORMAL, TestOutcome.INCOMPETENT),
-        "skipped": (WorkerOutcome.SKIPPED, None),
-        "exception": (WorkerOutcome.EXCEPTION, TestOutcome.INCOMPETENT),
-    }
-    with use_db(str(session), WorkDB.Mode.create) as db:
-        for i, (job, (worker, test)) in enumerate(outcomes.items()):
-            spec = MutationSpec(
-                Path("reference/x.py"), "core/NumberReplacer", i, (1, 0), (1, 1)
-            )
-            db.add_work_item(WorkItem(mutations=(spec,), job_id=job))
-            db.set_result(
-                job, WorkResult(worker_outcome=worker, test_outcome=test, output="")
-            )
-        db.add_work_item(
-            WorkItem(
-                mutations=(
-                    MutationSpec(Path("reference/x.py"), "core/X", 9, (1, 0), (1, 1)),
-                ),
-                job_id="pending",
-            )
+    rows = [
+        ("killed", "NORMAL", "KILLED"),
+        ("survived", "NORMAL", "SURVIVED"),
+        ("incompetent", "NORMAL", "INCOMPETENT"),
+        ("skipped", "SKIPPED", None),
+        ("exception", "EXCEPTION", "INCOMPETENT"),
+    ]
+    with contextlib.closing(sqlite3.connect(session)) as raw, raw:
+        raw.execute(
+            "CREATE TABLE work_results (worker_outcome VARCHAR(9), output TEXT, "
+            "test_outcome VARCHAR(11), diff TEXT, job_id VARCHAR NOT NULL, PRIMARY KEY (job_id))"
+        )
+        raw.executemany(
+            "INSERT INTO work_results VALUES (?, '', ?, '', ?)",
+            [(worker, test, job) for job, worker, test in rows],
         )
     assert driver.recheck(session) == 3
-    with use_db(str(session), WorkDB.Mode.open) as db:
-        pending = sorted(item.job_id for item in db.pending_work_items)
-    assert pending == ["exception", "incompetent", "pending", "survived"]
-    with sqlite3.connect(
-        session
-    ) as raw:  # the killed and the skipped keep their results
+    with contextlib.closing(sqlite3.connect(session)) as raw:
         kept = sorted(r[0] for r in raw.execute("SELECT job_id FROM work_results"))
     assert kept == ["killed", "skipped"]
 

@@ -1135,6 +1135,11 @@ def _dqn_batch(draw: Any, double: bool = False) -> dict[str, Any]:
     values = hnp.arrays(np.float64, (B, A), elements=_tied_reals)
     if double:
         ex["q_t_target"], ex["q_t_online"] = draw(values), draw(values)
+        # half the time the online values rank the actions in reverse, so that the two
+        # networks choose different actions (a submission that lets the target network
+        # choose is plain DQN, and agrees with Double DQN wherever the choices agree)
+        if A > 1 and draw(st.booleans()):
+            ex["q_t_online"] = -ex["q_t_target"]
     else:
         ex["q_t"] = draw(values)
     return ex
