@@ -997,40 +997,40 @@ def check_averager(ex: dict[str, Any], impl: Any) -> None:
     lhs, rhs = _sup(Tv - Tu), g * _sup(v - ex["u"])
     if lhs > rhs + 1e-9 * (1 + _sup(Tv) + _sup(Tu)):
         raise TheoremViolation(f"||Tv - Tu|| = {lhs:.6g} > gamma ||v - u|| = {rhs:.6g}")
-    v_out, res = call(
-        impl, "averager_value_iteration", r.copy(), W.copy(), g, 30, v.copy()
-    )
-    v_out, res = vector(v_out, n, "v_30"), vector(res, 30, "residuals")
-    x, steps = v.copy(), []
-    for _ in range(30):
-        x_next = backup(x)
-        steps.append(_sup(x_next - x))
-        x = x_next
-    if _sup(v_out - x) > 1e-12 * scale or _sup(res - np.array(steps)) > 1e-12 * scale:
-        raise TheoremViolation(
-            f"averager_value_iteration returned v_30 = {fmt(v_out)} and residuals {fmt(res)}, but 30 "
-            f"backups give {fmt(x)} and residuals {fmt(np.array(steps))}"
+
+    def thirty_backups(start: np.ndarray, *v0: np.ndarray) -> np.ndarray:
+        """averager_value_iteration's 30 steps (from v0, if given) against 30 backups from
+        ``start``; its residuals. Both round alike: 1e-12 of the scale apart at most."""
+        v_out, res = call(
+            impl, "averager_value_iteration", r.copy(), W.copy(), g, 30, *v0
         )
+        v_out, res = vector(v_out, n, "v_30"), vector(res, 30, "residuals")
+        x, steps = start.copy(), []
+        for _ in range(30):
+            x_next = backup(x)
+            steps.append(_sup(x_next - x))
+            x = x_next
+        if (
+            _sup(v_out - x) > 1e-12 * scale
+            or _sup(res - np.array(steps)) > 1e-12 * scale
+        ):
+            called = "" if v0 else " without v0"
+            raise TheoremViolation(
+                f"averager_value_iteration{called} returned v_30 = {fmt(v_out)} and residuals "
+                f"{fmt(res)}, but 30 backups from v_0 = {fmt(start)} give {fmt(x)} and "
+                f"residuals {fmt(np.array(steps))}"
+            )
+        return res
+
+    res = thirty_backups(v, v.copy())
     bad = np.flatnonzero(res[1:] > g * res[:-1] + 1e-9 * (1 + res[0]))
     if bad.size:
         t = int(bad[0])
         raise TheoremViolation(
             f"residual {res[t + 1]:.6g} at step {t + 1} > gamma x {res[t]:.6g}"
         )
-    # without v0 the iteration starts at v_0 = 0 (the same rounding budget as above)
-    v_out, res = call(impl, "averager_value_iteration", r.copy(), W.copy(), g, 30)
-    v_out, res = vector(v_out, n, "v_30"), vector(res, 30, "residuals")
-    x, steps = np.zeros(n), []
-    for _ in range(30):
-        x_next = backup(x)
-        steps.append(_sup(x_next - x))
-        x = x_next
-    if _sup(v_out - x) > 1e-12 * scale or _sup(res - np.array(steps)) > 1e-12 * scale:
-        raise TheoremViolation(
-            f"averager_value_iteration without v0 returned v_30 = {fmt(v_out)} and residuals "
-            f"{fmt(res)}, but 30 backups from v_0 = 0 give {fmt(x)} and residuals "
-            f"{fmt(np.array(steps))}"
-        )
+    # without v0 the iteration starts at v_0 = 0
+    thirty_backups(np.zeros(n))
 
 
 # ---------------------------------------------------------------------------- divergence
