@@ -297,22 +297,19 @@ def run_session(
         return result
     calls = args.out / suite / f"{stem}.calls.json"
     pristine = args.out / suite / f"{stem}.pristine.py"
-    baseline = command
-    if not args.select:
-        baseline = (
-            [*command, f"--reached={reached}"] if suite == "theorems" else command
-        )
-    elif suite == "theorems":
-        baseline = [*command, f"--reached={reached}", f"--calls={calls}"]
-        # each mutant runs only the theorems that call the function it is in
+    baseline = [*command, f"--reached={reached}"] if suite == "theorems" else command
+    if (
+        args.select
+    ):  # each mutant runs only the theorems, or tests, that call its function
         shutil.copy2(tree / module, pristine)
-        per_mutant = [*per_mutant, f"--calls={calls}", f"--pristine={pristine}"]
-    else:  # the same for the tests (tools.mutate.pytest_calls)
-        plugin = ["-p", "tools.mutate.pytest_calls", f"--mutate-module={module}"]
-        plugin.append(f"--mutate-calls={calls}")
-        baseline = [*command, *plugin, "--mutate-record"]
-        shutil.copy2(tree / module, pristine)
-        per_mutant = [*per_mutant, *plugin, f"--mutate-pristine={pristine}"]
+        if suite == "theorems":
+            baseline = [*baseline, f"--calls={calls}"]
+            per_mutant = [*per_mutant, f"--calls={calls}", f"--pristine={pristine}"]
+        else:  # tools.mutate.pytest_calls
+            plugin = ["-p", "tools.mutate.pytest_calls", f"--mutate-module={module}"]
+            plugin.append(f"--mutate-calls={calls}")
+            baseline = [*baseline, *plugin, "--mutate-record"]
+            per_mutant = [*per_mutant, *plugin, f"--mutate-pristine={pristine}"]
     start = time.perf_counter()
     done = subprocess.run(
         baseline, cwd=tree, env=env, capture_output=True, text=True, check=False
