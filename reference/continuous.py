@@ -91,6 +91,15 @@ def _box(
         raise ValueError(
             f"resolution must be integers >= 2 (vertices per dimension), got {resolution!r}"
         )
+    with np.errstate(over="ignore"):
+        spacing = (hi - lo) / (res - 1)
+    bad = ~(np.isfinite(spacing) & (spacing >= np.finfo(float).tiny))
+    if np.any(bad):  # a subnormal or infinite spacing makes the weights negative or NaN
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"the grid spacing in dimension {i} is {float(spacing[i])!r}: (high - low) / "
+            "(resolution - 1) must be a finite normal float"
+        )
     return lo, hi, res.astype(np.int64)
 
 
@@ -148,7 +157,8 @@ def nearest_vertex(states: Any, low: Any, high: Any, resolution: Any) -> np.ndar
     lo, hi, res = _box(low, high, resolution)
     s = _states(states, lo.size)
     h = (hi - lo) / (res - 1)
-    c = np.clip(np.rint((np.clip(s, lo, hi) - lo) / h).astype(np.int64), 0, res - 1)
+    # the spacing h is a normal float (_box), so (hi - lo) / h is k - 1 to a few ulps
+    c = np.rint((np.clip(s, lo, hi) - lo) / h).astype(np.int64)
     return np.ravel_multi_index(tuple(c.T), tuple(res))
 
 

@@ -124,7 +124,11 @@ def ucb_scores(q: Any, counts: Any, t: Any, c: float = 2.0**0.5) -> np.ndarray:
 def sample(probs: Any, rng: np.random.Generator) -> Any:
     """One action per row of ``probs`` (..., A), by inverse-CDF with one uniform per row."""
     p = np.asarray(probs, dtype=float)
-    if p.ndim == 0 or np.any(p < 0) or not np.allclose(p.sum(axis=-1), 1.0, atol=1e-9):
+    if (
+        p.ndim == 0
+        or np.any(p < 0)
+        or not np.allclose(p.sum(axis=-1), 1.0, rtol=0.0, atol=1e-9)
+    ):
         raise ValueError("probs must be distributions along the last axis")
     u = rng.random(p.shape[:-1] + (1,))  # uniform on [0, 1)
     cdf = np.cumsum(p, axis=-1)

@@ -509,8 +509,14 @@ def negamax(
     cannot change the result: the returned v is exact when alpha < v < beta, an upper bound
     on the true value when v <= alpha, a lower bound when v >= beta. ``table`` is a
     transposition table, state -> (value, EXACT / LOWER / UPPER bound), shared across calls
-    on the same game. Checked against plain minimax by ``negamax-is-exact``.
+    on the same game. Checked against plain minimax by ``negamax-is-exact``. The window
+    must not be empty (alpha < beta): on an empty one a cut-off after the first move would
+    store a bound that is neither, and corrupt the table for later calls.
     """
+    if not alpha < beta:
+        raise ValueError(
+            f"negamax needs alpha < beta, got alpha = {alpha}, beta = {beta}"
+        )
     table = {} if table is None else table
     alpha0 = alpha
     hit = table.get(state)

@@ -713,3 +713,14 @@ def test_schedule_defaults_and_types() -> None:
     for schedule in schedules:
         with pytest.raises(dataclasses.FrozenInstanceError):
             schedule.value = 1.0
+
+
+def test_sample_refuses_rows_that_miss_one_by_more_than_1e_9() -> None:
+    """The tolerance on a row's sum is absolute, 1e-9 (np.allclose's default rtol of 1e-5
+    used to let a row summing to 1 - 1e-6 through); 1 - 1e-10 is accepted."""
+    rng = np.random.default_rng(0)
+    with pytest.raises(
+        ValueError, match="probs must be distributions along the last axis"
+    ):
+        ref.exploration.sample(np.array([0.5, 0.5 - 1e-6]), rng)
+    assert ref.exploration.sample(np.array([0.5, 0.5 - 1e-10]), rng) in (0, 1)

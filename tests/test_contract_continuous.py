@@ -88,18 +88,13 @@ def test_states_must_have_the_box_dimension(columns) -> None:
         ref.interpolation_weights(np.zeros((3, columns)), [0, 0], [1, 1], 3)
 
 
-def test_nearest_vertex_on_a_box_of_subnormal_spacing() -> None:
-    # The spacing (high - low) / (k - 1) rounds: for high = 5 * 2^-1074 and k = 5 it is
-    # 2^-1074, so the upper corner sits at 5 spacings, one past the last vertex index 4,
-    # and the clip onto 0..k-1 keeps it on the grid. For high = 2^-1074 and k = 3 the
-    # spacing is 0, the state low is at 0 / 0 = nan spacings, and the clip puts it on vertex
-    # 0, which is low itself.
-    hi = 5 * 2.0**-1074
-    with np.errstate(all="ignore"):
-        np.testing.assert_array_equal(ref.nearest_vertex([[hi]], [0.0], [hi], 5), [4])
-        np.testing.assert_array_equal(
-            ref.nearest_vertex([[0.0]], [0.0], [2.0**-1074], 3), [0]
-        )
+def test_nearest_vertex_refuses_a_box_of_subnormal_spacing() -> None:
+    """For high = 5 * 2^-1074 and k = 5 the spacing is 2^-1074 and the upper corner rounded
+    to 5 spacings, one past the last vertex; for high = 2^-1074 and k = 3 the spacing is 0.
+    Both boxes are refused (_box), so the vertex index needs no clip onto 0..k-1."""
+    for hi, k in [(5 * 2.0**-1074, 5), (2.0**-1074, 3)]:
+        with pytest.raises(ValueError, match="the grid spacing in dimension 0 is"):
+            ref.nearest_vertex([[hi]], [0.0], [hi], k)
 
 
 # ---------------------------------------------------------------------------- sparse assembly
@@ -675,3 +670,25 @@ def test_stationary_distribution_needs_a_stochastic_matrix() -> None:
     np.testing.assert_allclose(
         ref.stationary_distribution(P), np.full(3, 1 / 3), rtol=1e-12
     )
+
+
+# ---------------------------------------------------------------- _box: the grid spacing
+@pytest.mark.parametrize(
+    "low, high, spacing",
+    [([0.0, 0.0], [1.0, 1e-310], 5e-311), ([0.0, -1e308], [1.0, 1e308], np.inf)],
+    ids=["subnormal", "overflow"],
+)
+def test_a_grid_spacing_must_be_a_finite_normal_float(
+    low: list, high: list, spacing: float
+) -> None:
+    """A box so narrow that (high - low) / (resolution - 1) is subnormal, or so wide that it
+    overflows, is refused, naming the dimension (1, not the first): on the subnormal one
+    interpolation_weights used to return negative weights."""
+    message = (
+        f"the grid spacing in dimension 1 is {spacing!r}: (high - low) / "
+        "(resolution - 1) must be a finite normal float"
+    )
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        ref.grid_points(low, high, [3, 3])
+    tiny = np.finfo(float).tiny
+    assert ref.grid_points([0.0], [2 * tiny], [3]).shape == (3, 1)  # spacing = tiny

@@ -151,6 +151,22 @@ def test_negamax_windows_bound_the_value(ex: dict) -> None:
             assert v == true
 
 
+@pytest.mark.parametrize(
+    "alpha, beta", [(-1.0, -1.0), (0.5, 0.25), (math.nan, 1.0), (0.0, math.nan)]
+)
+def test_negamax_refuses_an_empty_window(alpha: float, beta: float) -> None:
+    """An empty window (alpha >= beta, or NaN) is refused before the table is touched. It
+    used to cut off after the first move and store that move's value as an upper bound:
+    on this tree negamax(g, (), -1, -1, table) left the root at 1.0 in the table, and the
+    next full-window call with the same table returned 1.0, where minimax gives 0.5."""
+    g = TreeGame([[1.0, [0.5, 0.0]], [[-0.5, -1.0]]], 2)
+    table: dict = {}
+    with pytest.raises(ValueError, match="negamax needs alpha < beta"):
+        ref.negamax(g, (), alpha, beta, table)
+    assert table == {}
+    assert ref.negamax(g, (), table=table) == tm.minimax(g.tree, 2) == 0.5
+
+
 @st.composite
 def deterministic_mdps(draw: st.DrawFn) -> tuple[TabularMDP, int, int]:
     S, A = draw(st.integers(1, 4)), draw(st.integers(1, 3))
