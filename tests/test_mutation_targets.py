@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import os
 import re
 import subprocess
 import sys
@@ -89,6 +90,8 @@ def test_the_own_test_file_and_the_theorems_come_first() -> None:
     assert {n.split("[")[1].rstrip("]") for n in nodes} == set(
         targets.theorems_for("reference/exploration.py")
     )
+    # the signatures' test reads every module, calling none: it is always run, last
+    assert chosen[-1] == targets.API_TEST and chosen.count(targets.API_TEST) == 1
 
 
 def test_the_theorem_node_ids_match_the_parametrization_of_test_theorems() -> None:
@@ -432,3 +435,49 @@ def test_an_equivalent_entry_with_a_scope_matches_only_in_that_definition() -> N
     b.outcome = "survived"
     driver.mark_equivalents([result], [entry])  # no scope: everywhere
     assert b.outcome == "equivalent"
+
+
+def test_the_tests_selection_keeps_the_callers_and_the_signatures_test(
+    tmp_path: Path,
+) -> None:
+    """tools.mutate.pytest_calls on a project of two functions: the unmutated run records
+    which test calls which, and a mutant of g runs g's test and the signatures' test
+    (which calls nothing), deselecting f's; a mutant of f runs f's."""
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "__init__.py").write_text("")
+    # (not on line 1, which the record keeps for the import of the module)
+    source = (
+        '"""m."""\n\n\ndef f(x):\n    return x + 1\n\n\ndef g(x):\n    return x * 2\n'
+    )
+    (tmp_path / "pkg" / "mod.py").write_text(source)
+    (tmp_path / "tests").mkdir()
+    (tmp_path / "tests" / "test_f.py").write_text(
+        "from pkg.mod import f\n\n\ndef test_f():\n    assert f(1) == 2\n"
+    )
+    (tmp_path / "tests" / "test_g.py").write_text(
+        "from pkg.mod import g\n\n\ndef test_g():\n    assert g(2) == 4\n"
+    )
+    (tmp_path / Path(targets.API_TEST)).write_text("def test_api():\n    pass\n")
+    pristine = tmp_path / "pristine.py"
+    pristine.write_text(source)
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
+    base = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p"]
+    base += ["tools.mutate.pytest_calls", "--mutate-module=pkg/mod.py"]
+    base += [f"--mutate-calls={tmp_path / 'calls.json'}", "tests"]
+
+    def run(*extra: str) -> str:
+        done = subprocess.run(
+            [*base, *extra], cwd=tmp_path, env=env, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stdout + done.stderr
+        return done.stdout
+
+    assert "3 passed" in run("--mutate-record")
+    (tmp_path / "pkg" / "mod.py").write_text(source.replace("x * 2", "x * 3 - 2"))
+    out = run(f"--mutate-pristine={pristine}", "-rA")
+    assert "PASSED tests/test_g.py::test_g" in out, out
+    assert f"PASSED {targets.API_TEST}::test_api" in out, out
+    assert "test_f.py" not in out and "1 deselected" in out, out
+    (tmp_path / "pkg" / "mod.py").write_text(source.replace("x + 1", "x + 2 - 1"))
+    out = run(f"--mutate-pristine={pristine}", "-rA")
+    assert "PASSED tests/test_f.py::test_f" in out and "test_g.py" not in out, out

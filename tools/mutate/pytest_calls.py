@@ -13,7 +13,8 @@ With ``--mutate-pristine=FILE`` (each mutant's run) it reads them back and desel
 test that cannot see the mutant: one that did not call the function the changed lines are
 in, unless its file's import or some fixture of its file did (then the whole file runs).
 A change outside every function, or in one that the collection which imported the module
-called, runs every test. When no test is left, the run passes: the
+called, runs every test. The signatures' test (``targets.API_TEST``) always runs. When
+no test is left, the run passes: the
 mutant survives, since nothing that judges the module runs its code.
 """
 
@@ -28,6 +29,7 @@ from typing import Any
 import pytest
 
 from .run_theorems import IMPORT, _clear_project_caches, _recorder, theorems_to_run
+from .targets import API_TEST
 
 SETUP = "<setup>"
 
@@ -105,6 +107,7 @@ class _Selector:
         whole_files = {
             k.removesuffix(SETUP) for k in seeing if k.endswith(SETUP) or "::" not in k
         }
+        whole_files.add(API_TEST)  # it reads signatures, calling nothing
         keep = [
             i for i in items if i.nodeid in seeing or _file(i.nodeid) in whole_files
         ]

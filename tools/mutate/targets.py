@@ -146,12 +146,18 @@ def test_files_for(path: str | Path) -> list[str]:
     return [p.relative_to(root()).as_posix() for p in files]
 
 
+#: The test of the public signatures (defaults, keyword-only markers): it reads every
+#: module's signatures without calling them, so it runs for every mutant, whatever the
+#: selection by calls keeps (:mod:`tools.mutate.pytest_calls`).
+API_TEST = "tests/test_reference_api.py"
+
+
 def pytest_targets(path: str | Path) -> list[str]:
     """What pytest runs for a mutant of the module: its test files, and its theorems' Hypothesis runs.
 
     ``tests/test_theorems.py`` runs every theorem; of it, only the module's theorems are
     selected (by node id), after the module's own test file, so that a mutant costs what
-    judges it and not the whole registry.
+    judges it and not the whole registry. The signatures' test (``API_TEST``) comes last.
     """
     files = [f for f in test_files_for(path) if f != "tests/test_theorems.py"]
     nodes = [
@@ -161,4 +167,5 @@ def pytest_targets(path: str | Path) -> list[str]:
     own = (
         files[:1] if files and files[0].endswith(f"/test_{Path(path).stem}.py") else []
     )
-    return own + nodes + files[len(own) :]
+    rest = [f for f in files[len(own) :] if f != API_TEST]
+    return own + nodes + rest + [API_TEST]
