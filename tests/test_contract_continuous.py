@@ -675,20 +675,23 @@ def test_stationary_distribution_needs_a_stochastic_matrix() -> None:
 # ---------------------------------------------------------------- _box: the grid spacing
 @pytest.mark.parametrize(
     "low, high, spacing",
-    [([0.0, 0.0], [1.0, 1e-310], 5e-311), ([0.0, -1e308], [1.0, 1e308], np.inf)],
+    [
+        ([0.0, 0.0, 0.0], [1.0, 1e-310, 1e-310], 5e-311),
+        ([0.0, -1e308, -1e308], [1.0, 1e308, 1e308], np.inf),
+    ],
     ids=["subnormal", "overflow"],
 )
 def test_a_grid_spacing_must_be_a_finite_normal_float(
     low: list, high: list, spacing: float
 ) -> None:
     """A box so narrow that (high - low) / (resolution - 1) is subnormal, or so wide that it
-    overflows, is refused, naming the dimension (1, not the first): on the subnormal one
-    interpolation_weights used to return negative weights."""
+    overflows, is refused, naming the first bad dimension (1 of the bad 1 and 2): on the
+    subnormal one interpolation_weights used to return negative weights."""
     message = (
         f"the grid spacing in dimension 1 is {spacing!r}: (high - low) / "
         "(resolution - 1) must be a finite normal float"
     )
     with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
-        ref.grid_points(low, high, [3, 3])
+        ref.grid_points(low, high, [3, 3, 3])
     tiny = np.finfo(float).tiny
     assert ref.grid_points([0.0], [2 * tiny], [3]).shape == (3, 1)  # spacing = tiny
