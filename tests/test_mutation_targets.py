@@ -80,6 +80,7 @@ def test_every_module_has_test_files_that_exist_and_judge(module: str) -> None:
         file = target.split("::")[0]
         assert (ROOT / file).is_file(), target
         assert Path(file).name not in targets.NOT_JUDGING, target
+        assert not file.endswith(targets.PLANTS_BUGS), target
 
 
 def test_the_own_test_file_and_the_theorems_come_first() -> None:

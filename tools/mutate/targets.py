@@ -113,10 +113,20 @@ def theorems_for(path: str | Path) -> tuple[str, ...]:
     return _judged_modules().get(Path(path).as_posix(), ())
 
 
+#: The ``tests/test_*checks_can_fail.py`` files judge the theorems, not the reference: each
+#: plants its own bug by rewriting a line of the reference's source, and asserts that the
+#: theorem fails. A mutant of that line breaks their collection ("ValueError: the line is
+#: not in the source"), which pytest reports as an error: a false kill.
+PLANTS_BUGS = "checks_can_fail.py"
+
+
 def judging_test_files() -> list[Path]:
-    """The test files that judge the reference: all of ``tests/test_*.py`` but :data:`NOT_JUDGING`."""
+    """The test files that judge the reference: all of ``tests/test_*.py`` but
+    :data:`NOT_JUDGING` and the files that plant bugs of their own (:data:`PLANTS_BUGS`)."""
     return sorted(
-        p for p in (root() / "tests").glob("test_*.py") if p.name not in NOT_JUDGING
+        p
+        for p in (root() / "tests").glob("test_*.py")
+        if p.name not in NOT_JUDGING and not p.name.endswith(PLANTS_BUGS)
     )
 
 
