@@ -790,3 +790,80 @@ def test_actions_far_outside_the_rows_are_refused() -> None:
         ValueError, match=r"^a_tm1 must have shape \(2, 3\) \(one action"
     ):
         ref.q_learning_td_error(q3, np.zeros(3, dtype=int), 0.0, 1.0, q3)
+
+
+@pytest.mark.parametrize("loop", ["td_lambda_prediction", "lambda_return_prediction"])
+@pytest.mark.parametrize("lam", [-0.5, -1e-12, 1.5])
+def test_a_lambda_outside_0_1_is_refused_by_the_lambda_loops(
+    loop: str, lam: float
+) -> None:
+    """lambda_ in [0, 1] (S&B section 12.1): a negative lambda is refused as well as one above
+    1, before any episode is run (so also with n_episodes = 0, where td.lambda_returns, which
+    checks lambda_ too, is never called). Kills ``-1.0 <= float(lambda_)`` in
+    lambda_return_prediction."""
+    for n_episodes in (0, 1):
+        with pytest.raises(
+            ValueError, match=rf"^lambda_ must be in \[0, 1\], got {lam!r}$"
+        ):
+            getattr(ref, loop)(
+                _self_loop_env(), _POLICY, lam, n_episodes, np.random.default_rng(0)
+            )
+
+
+#: The loops whose alpha may be a schedule (tabular_dqn's is one float), each run with
+#: ``alpha`` for 2 episodes of at most 3 steps on the self-loop.
+SCHEDULED: dict[str, Callable[[Any], Any]] = {
+    "mc_prediction": lambda a: ref.mc_prediction(
+        _self_loop_env(), _POLICY, 2, np.random.default_rng(0), alpha=a, max_steps=3
+    ),
+    "td0_prediction": lambda a: ref.td0_prediction(
+        _self_loop_env(), _POLICY, 2, np.random.default_rng(0), alpha=a, max_steps=3
+    ),
+    "n_step_td_prediction": lambda a: ref.n_step_td_prediction(
+        _self_loop_env(), _POLICY, 2, 2, np.random.default_rng(0), alpha=a, max_steps=3
+    ),
+    "td_lambda_prediction": lambda a: ref.td_lambda_prediction(
+        _self_loop_env(),
+        _POLICY,
+        0.5,
+        2,
+        np.random.default_rng(0),
+        alpha=a,
+        max_steps=3,
+    ),
+    "lambda_return_prediction": lambda a: ref.lambda_return_prediction(
+        _self_loop_env(),
+        _POLICY,
+        0.5,
+        2,
+        np.random.default_rng(0),
+        alpha=a,
+        max_steps=3,
+    ),
+    **{
+        name: (
+            lambda a, name=name: getattr(ref, name)(
+                _self_loop_env(), 2, np.random.default_rng(0), alpha=a, max_steps=3
+            )
+        )
+        for name in ("sarsa", "expected_sarsa", "q_learning", "double_q_learning")
+    },
+    "n_step_sarsa": lambda a: ref.n_step_sarsa(
+        _self_loop_env(), 2, 2, np.random.default_rng(0), alpha=a, max_steps=3
+    ),
+}
+
+
+@pytest.mark.parametrize("bad", [-0.1, -1e-300, 0.0, 1.5])
+@pytest.mark.parametrize("name", sorted(SCHEDULED))
+def test_a_schedule_that_leaves_0_1_is_refused_when_it_is_used(
+    name: str, bad: float
+) -> None:
+    """Every loop takes its step size from the schedule through ``_step_size``, which refuses
+    a value outside (0, 1]: a negative step, a zero one and one above 1 alike. Kills
+    ``0.0 != a <= 1.0``, which lets a negative step size through."""
+    with pytest.raises(
+        ValueError, match=rf"^the step size alpha\(0\) = {bad!r} is not in \(0, 1\]$"
+    ):
+        SCHEDULED[name](lambda t: bad)
+    SCHEDULED[name](lambda t: 1.0)  # the upper edge is a step size

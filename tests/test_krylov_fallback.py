@@ -137,6 +137,27 @@ def test_an_unreachable_tolerance_falls_back_instead_of_raising() -> None:
         )
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_a_well_conditioned_system_needs_no_fallback(
+    monkeypatch: Any, solver: str
+) -> None:
+    """On a 400-state grid world with gamma = 0.9 (||(I - gamma P_pi)^-1||_inf <= 10) both
+    Krylov solvers converge by themselves within their iteration cap, 10 S + 100: the direct
+    sparse solve, patched to fail here, is never called. Kills an iteration cap that does not
+    grow with S (``maxiter=10 - b.size + 100`` is negative at S = 400)."""
+    mdp = ref.grid_world_mdp(20, 20).with_gamma(0.9).to_sparse()
+    policy = np.arange(400) % 4
+    direct = ref.policy_evaluation(mdp.to_dense(), policy)
+
+    def no_fallback(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("the Krylov solve fell back to spsolve")
+
+    monkeypatch.setattr(planning.spla, "spsolve", no_fallback)
+    assert_matches_direct(
+        ref.policy_evaluation(mdp, policy, solver=solver), direct, rtol=1e-9
+    )
+
+
 # ---------------------------------------------------------------- random MDPs at every scale
 SCALES = [5e-324, 1e-310, 1e-300, 1e-200, 1.2e-38, 1e-20, 1e-8, 1e30, 1e300]
 
