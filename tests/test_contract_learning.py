@@ -363,7 +363,9 @@ def test_double_q_learning_respects_masks() -> None:
 
 
 @pytest.mark.parametrize(
-    "mask", [np.array([0, 0], np.int8), np.array([1, 0, 1], np.int8)], ids=str
+    "mask",
+    [np.array([0, 0], np.int8), np.array([1, 0, 1], np.int8), np.array([1], np.int8)],
+    ids=str,
 )
 def test_bad_action_masks_are_refused(mask: np.ndarray) -> None:
     class Bad(_MaskedEnv):
@@ -867,3 +869,58 @@ def test_a_schedule_that_leaves_0_1_is_refused_when_it_is_used(
     ):
         SCHEDULED[name](lambda t: bad)
     SCHEDULED[name](lambda t: 1.0)  # the upper edge is a step size
+
+
+@pytest.mark.parametrize("start", [(1, 0), (-1, 0), (0, 1), (0, -1)])
+def test_discrete_spaces_that_do_not_start_at_0_are_refused(
+    start: tuple[int, int],
+) -> None:
+    """States and actions are table indices 0..n-1, so a Discrete space starting elsewhere
+    (above or below 0) is refused. Kills ``int(obs.start) > 0`` and ``< 0`` in ``_sizes``."""
+    from gymnasium import spaces
+
+    env = _self_loop_env()
+    env.observation_space = spaces.Discrete(1, start=start[0])
+    env.action_space = spaces.Discrete(1, start=start[1])
+    with pytest.raises(ValueError, match=r"^the Discrete spaces must start at 0$"):
+        ref.q_learning(env, 1, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("n", [2.5, 1.0, "2"])
+def test_n_step_sarsa_refuses_an_n_that_is_not_an_integer(n: Any) -> None:
+    """n counts steps: 2.5, the float 1.0 and a string are refused like 0 and True. Kills
+    ``isinstance(n, bool) and not isinstance(n, numbers.Integral)``."""
+    with pytest.raises(ValueError, match=r"^n must be a positive integer, got "):
+        ref.n_step_sarsa(_self_loop_env(), n, 1, np.random.default_rng(0))
+
+
+def test_double_q_learning_counts_each_tables_updates_one_by_one() -> None:
+    """The step size of an update of table i at (s, a) is alpha(N_i(s, a)), N_i the number of
+    earlier updates of table i at (s, a) (van Hasselt 2010, Algorithm 1, with a count per
+    table). On one state and one action every update is at (0, 0), so the schedule sees 0, 1,
+    2, ... of each table: each count k > 0 is passed at most as often as k - 1, and 0 is
+    passed once or twice. Kills ``counts[i][s, a] += 2`` (0, 2, 4, ...)."""
+    seen: list[int] = []
+
+    def alpha(t: int) -> float:
+        seen.append(int(t))
+        return 0.5
+
+    ref.double_q_learning(
+        _self_loop_env(), 20, np.random.default_rng(0), alpha=alpha, max_steps=1
+    )
+    tally = np.bincount(seen)
+    assert len(seen) == 20 and 1 <= tally[0] <= 2, seen
+    assert np.all(tally[1:] <= tally[:-1]) and np.all(tally > 0), seen
+
+
+def test_a_batch_with_action_minus_1_is_refused() -> None:
+    """-1 is not an action (numpy would read it as the last one): refused in a batch as in a
+    single row. Kills ``idx < -1`` in ``td._select``."""
+    rows = np.zeros((2, 3))
+    with pytest.raises(
+        ValueError, match=r"^a_t = \[0, -1\] has actions outside 0\.\.2$"
+    ):
+        ref.sarsa_td_error(rows, np.array([0, 1]), 0.0, 1.0, rows, np.array([0, -1]))
+    with pytest.raises(ValueError, match=r"^a_t = -1 is not an action in 0\.\.2$"):
+        ref.sarsa_td_error(rows[0], 1, 0.0, 1.0, rows[0], -1)
