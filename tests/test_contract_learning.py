@@ -941,3 +941,28 @@ def test_a_bad_discount_is_named_after_edges_0_and_1(
     an edge before it. Kills ``d > 0`` and ``d < 1`` in the index that ``_sequence`` reports."""
     with pytest.raises(ValueError, match=message):
         ref.discounted_returns(np.zeros(3), np.array(discounts))
+
+
+@pytest.mark.parametrize("n_episodes", [2.5, 1.0, True])
+def test_a_number_of_episodes_that_is_not_an_integer_is_refused(
+    n_episodes: Any,
+) -> None:
+    """n_episodes counts episodes: 2.5, the float 1.0 and True are refused like -1. Kills
+    ``isinstance(n, bool) and not isinstance(n, numbers.Integral)`` in ``_count``."""
+    with pytest.raises(
+        ValueError, match=r"^n_episodes must be a nonnegative integer, got "
+    ):
+        ref.q_learning(_self_loop_env(), n_episodes, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("trace", ["accumulating_trace", "replacing_trace"])
+@pytest.mark.parametrize(("d", "lam"), [(-0.5, 0.5), (0.5, -0.5), (-1e-300, 1.0)])
+def test_a_negative_discount_or_lambda_is_refused_by_the_traces(
+    trace: str, d: float, lam: float
+) -> None:
+    """discount_t and lambda_ in [0, 1] (S&B equation (12.5)): negative ones are refused as
+    well as ones above 1. Kills ``-1.0 <= d`` and ``-1.0 <= lam`` in ``_trace_args``."""
+    with pytest.raises(
+        ValueError, match=r"^discount_t and lambda_ must be in \[0, 1\], got "
+    ):
+        getattr(ref, trace)(E3, 1, d, lam)
