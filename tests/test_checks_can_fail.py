@@ -322,6 +322,30 @@ gauss_seidel_change_by_modulo = edited(
 )
 
 
+# ---------------------------------------------------------------- Krylov policy evaluation
+#: BUG (the reference before its fix): the Krylov solve of (I - gamma P_pi) V = R_pi without
+#: the scaling by ||R_pi||_inf and without the fallback, so BiCGSTAB's absolute breakdown test
+#: and ||b||_2's underflow (a returned b) at tiny rewards, and overflow at huge ones, go
+#: unguarded.
+evaluation_krylov_unscaled = edited(
+    ref.policy_evaluation,
+    "V[idx] = _krylov_solve(solver, M, R_pi[idx], rtol)",
+    "V[idx] = ITERATIVE_SOLVERS[solver](M, R_pi[idx], rtol=rtol, atol=0.0)[0]",
+)
+#: BUG: the caller's rtol dropped for a fixed 1e-6.
+evaluation_krylov_fixed_rtol = edited(
+    ref.policy_evaluation,
+    "V[idx] = _krylov_solve(solver, M, R_pi[idx], rtol)",
+    "V[idx] = _krylov_solve(solver, M, R_pi[idx], 1e-6)",
+)
+
+
+def chain_of_the_uniform_policy(mdp: TabularMDP, policy: Any) -> tuple[Any, Any]:
+    """BUG: P_pi and R_pi averaged over the actions, whatever the policy."""
+    uniform = np.full((mdp.n_states, mdp.n_actions), 1.0 / mdp.n_actions)
+    return ref.markov_chain(mdp, uniform)
+
+
 def vi_residuals_shifted(mdp: TabularMDP, *args: Any, **kwargs: Any) -> PlanningResult:
     """BUG: the residuals recorded one sweep late (a leading 0 and the last one dropped)."""
     res = ref.value_iteration(mdp, *args, **kwargs)
@@ -491,6 +515,21 @@ MUTANTS = [
         "modified-policy-iteration-epsilon-optimal",
         "threshold twice too loose",
         {"modified_policy_iteration": mpi_threshold_twice_too_loose},
+    ),
+    (
+        "krylov-evaluation-accuracy",
+        "Krylov solve unscaled, with no fallback",
+        {"policy_evaluation": evaluation_krylov_unscaled},
+    ),
+    (
+        "krylov-evaluation-accuracy",
+        "rtol ignored",
+        {"policy_evaluation": evaluation_krylov_fixed_rtol},
+    ),
+    (
+        "krylov-evaluation-accuracy",
+        "chain of the uniform policy",
+        {"markov_chain": chain_of_the_uniform_policy},
     ),
 ]
 

@@ -966,3 +966,27 @@ def test_a_negative_discount_or_lambda_is_refused_by_the_traces(
         ValueError, match=r"^discount_t and lambda_ must be in \[0, 1\], got "
     ):
         getattr(ref, trace)(E3, 1, d, lam)
+
+
+@pytest.mark.parametrize(
+    ("loop", "name", "table", "shape"),
+    [
+        ("td0_prediction", "V0", np.zeros(2), r"\(1,\)"),
+        ("td0_prediction", "V0", np.zeros((1, 1)), r"\(1,\)"),
+        ("q_learning", "Q0", np.zeros((1, 2)), r"\(1, 1\)"),
+        ("q_learning", "Q0", np.zeros((2, 1)), r"\(1, 1\)"),
+        ("q_learning", "Q0", np.zeros(1), r"\(1, 1\)"),
+    ],
+)
+def test_initial_tables_of_a_larger_or_other_shape_are_refused(
+    loop: str, name: str, table: np.ndarray, shape: str
+) -> None:
+    """V0 has shape (S,) and Q0 (S, A): a larger table, or one with another number of axes,
+    is refused (not only a smaller one). Kills ``arr.shape < shape`` in ``_table``."""
+    env = _self_loop_env()
+    args = (env, _POLICY, 1) if loop == "td0_prediction" else (env, 1)
+    with pytest.raises(
+        ValueError,
+        match=rf"^{name} must be a finite array of shape {shape}, got shape ",
+    ):
+        getattr(ref, loop)(*args, np.random.default_rng(0), **{name: table})

@@ -729,6 +729,102 @@ def check_iterative_evaluation(ex: dict[str, Any], impl: Any) -> None:
         raise TheoremViolation(f"||V - V^pi|| = {err:.6g} > tol = {tol:.6g}")
 
 
+#: Reward scales of the Krylov check: subnormal, tiny, ordinary and huge. Unscaled, BiCGSTAB
+#: declares a breakdown at 1.2e-38 (|<r_0, r_k>| < eps^2 is an absolute test), both solvers
+#: see ||b||_2 underflow to 0 and return b near 1e-300, and overflow near 1e300.
+KRYLOV_REWARD_SCALES = (5e-324, 1e-310, 1e-300, 1.2e-38, 1e-8, 10.0, 1e30, 1e300)
+
+
+@st.composite
+def _krylov_example(draw: Any) -> dict[str, Any]:
+    scale = draw(st.sampled_from(KRYLOV_REWARD_SCALES))
+    mdp = draw(
+        st.one_of(
+            sts.mdps(gamma=sts.gammas(0.999), reward_scale=scale, absorbing=True),
+            sts.episodic_mdps(reward_scale=scale),
+        )
+    )
+    return {
+        "mdp": mdp,
+        "policy": draw(sts.policies(mdp)),
+        "solver": draw(st.sampled_from(["bicgstab", "gmres"])),
+        "rtol": draw(st.sampled_from([1e-12, 1e-12, 1e-9, 0.0])),
+    }
+
+
+def _expected_steps_bound(mdp: Any, P_pi: np.ndarray) -> float:
+    """||M^-1||_inf for the system M V = R_pi that policy evaluation solves: 1 / (1 - gamma)
+    for gamma < 1 (M = I - gamma P_pi, P_pi stochastic); under gamma = 1 (an episodic MDP,
+    every policy proper) M = I - P_pi on the nonterminal states, and ||M^-1||_inf is the
+    largest expected number of steps before termination, the solution t of M t = 1."""
+    if mdp.gamma < 1.0:
+        return 1.0 / (1.0 - mdp.gamma)
+    live = ~orc.terminal_states(mdp)
+    if not live.any():
+        return 1.0
+    M = np.eye(int(live.sum())) - P_pi[np.ix_(live, live)]
+    return float(np.max(np.linalg.solve(M, np.ones(int(live.sum())))))
+
+
+@theorem(
+    id="krylov-evaluation-accuracy",
+    title="Krylov policy evaluation solves the Bellman equations at every reward scale",
+    statement=r"""
+Let $M = I - \gamma P_\pi$ (under $\gamma = 1$, on the nonterminal states), so that $V^\pi$
+solves $M V = R_\pi$, and let $\tau = \|M^{-1}\|_\infty$ ($= 1/(1-\gamma)$ for $\gamma < 1$;
+the largest expected number of steps to termination for $\gamma = 1$). A Krylov solver that
+stops at relative residual $\|M V - R_\pi\|_2 \le \rho \|R_\pi\|_2$ returns $V$ with
+$\|V - V^\pi\|_\infty \le \tau \|M V - R_\pi\|_\infty \le \tau \sqrt{S}\, \rho\,
+\|R_\pi\|_\infty$, whatever the scale of the rewards. `markov_chain` builds
+$(P_\pi, R_\pi)$, and `policy_evaluation(..., solver="gmres" | "bicgstab", rtol=rho)` meets
+the bound, plus the rounding of a backward-stable solve,
+$\tau \cdot 64 S \epsilon (1 + 2\tau) \|R_\pi\|_\infty$ ($\epsilon = 2^{-52}$), for
+$\|R_\pi\|_\infty$ from subnormal to $10^{300}$ and for $\rho = 0$ (which no solver reaches:
+the solve falls back to a sparse LU factorization).
+""",
+    source=(
+        "Saad (2003), Iterative Methods for Sparse Linear Systems, sections 6.5 (GMRES) and "
+        "7.4 (BiCGSTAB); Golub & Van Loan (2013), sections 2.6 and 3.3 (the residual bound "
+        "on the error, backward stability); Puterman (1994), section 6.1"
+    ),
+    uses=("markov_chain", "policy_evaluation"),
+    strategy=_krylov_example(),
+    chapter="performance",
+)
+def check_krylov_evaluation(ex: dict[str, Any], impl: Any) -> None:
+    mdp, policy, solver, rho = ex["mdp"], ex["policy"], ex["solver"], ex["rtol"]
+    S = mdp.n_states
+    P_want, R_want = orc.chain(mdp, policy)
+    P_got, R_got = call(impl, "markov_chain", mdp, policy.copy())
+    P_got = matrix(
+        P_got.toarray() if hasattr(P_got, "toarray") else P_got, (S, S), "P_pi"
+    )
+    R_got = vector(R_got, S, "R_pi")
+    r_max = _sup(R_want)
+    # the sums of at most A products each, computed in another order: a few ulps
+    if _sup(P_got - P_want) > 1e-12 or _sup(R_got - R_want) > 1e-12 * r_max + 1e-320:
+        raise TheoremViolation(
+            f"markov_chain gives P_pi = {fmt(P_got)}, R_pi = {fmt(R_got)}, but "
+            f"sum_a pi(a|s) P_sa = {fmt(P_want)}, sum_a pi(a|s) R(s, a) = {fmt(R_want)}"
+        )
+    V = vector(
+        call(impl, "policy_evaluation", mdp, policy.copy(), solver=solver, rtol=rho),
+        S,
+        f"policy_evaluation(mdp, pi, solver={solver!r}, rtol={rho!r})",
+    )
+    V_pi = orc.evaluate(mdp, policy)  # dense solve
+    tau = _expected_steps_bound(mdp, P_want)
+    eps = 2.0**-52
+    bound = tau * r_max * (np.sqrt(S) * rho + 64 * S * eps * (1 + 2 * tau)) + 1e-320
+    err = _sup(V - V_pi)
+    if not err <= bound:
+        raise TheoremViolation(
+            f"solver={solver!r}, rtol={rho!r}: ||V - V^pi||_inf = {err:.6g} > "
+            f"tau sqrt(S) rho ||R_pi|| + rounding = {bound:.6g} (tau = {tau:.6g}); "
+            f"V = {fmt(V)}, V^pi = {fmt(V_pi)}"
+        )
+
+
 # ---------------------------------------------------------------------------- symbolic
 @st.composite
 def _gamma_reward_and_absorbing(draw: Any) -> dict[str, Any]:
