@@ -482,3 +482,55 @@ def test_the_tests_selection_keeps_the_callers_and_the_signatures_test(
     (tmp_path / "pkg" / "mod.py").write_text(source.replace("x + 1", "x + 2 - 1"))
     out = run(f"--mutate-pristine={pristine}", "-rA")
     assert "PASSED tests/test_f.py::test_f" in out and "test_g.py" not in out, out
+
+
+def test_the_tests_selection_drops_callers_that_never_ran_the_changed_statement(
+    tmp_path: Path,
+) -> None:
+    """The record keeps the lines each test ran: a mutant in a branch of h runs only the
+    test whose input reaches that branch, not the other caller of h; a mutant of the line
+    both run runs both; a multi-line statement counts whole (its changed line is a
+    continuation line, which may never get a line event of its own)."""
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "__init__.py").write_text("")
+    source = (
+        '"""m."""\n\n\ndef h(x):\n    y = x + 0\n    if x > 0:\n'
+        "        return (\n            y * 2\n        )\n    return y - 1\n"
+    )
+    (tmp_path / "pkg" / "mod.py").write_text(source)
+    (tmp_path / "tests").mkdir()
+    (tmp_path / "tests" / "test_h.py").write_text(
+        "from pkg.mod import h\n\n\ndef test_positive():\n    assert h(2) == 4\n\n\n"
+        "def test_negative():\n    assert h(-2) == -3\n"
+    )
+    (tmp_path / Path(targets.API_TEST)).write_text("def test_api():\n    pass\n")
+    pristine = tmp_path / "pristine.py"
+    pristine.write_text(source)
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
+    base = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p"]
+    base += ["tools.mutate.pytest_calls", "--mutate-module=pkg/mod.py"]
+    base += [f"--mutate-calls={tmp_path / 'calls.json'}", "tests"]
+
+    def run(*extra: str) -> str:
+        done = subprocess.run(
+            [*base, *extra], cwd=tmp_path, env=env, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stdout + done.stderr
+        return done.stdout
+
+    assert "3 passed" in run("--mutate-record")
+    lines = json.loads((tmp_path / "calls.lines.json").read_text())
+    assert 8 in lines["tests/test_h.py::test_positive"]
+    assert 10 not in lines["tests/test_h.py::test_positive"]
+    assert 10 in lines["tests/test_h.py::test_negative"]
+    mutants = {
+        "y * 2": ("y * 3 - 2", {"test_positive"}),  # line 8, inside return ( ... )
+        "y - 1": ("y - 1 + 0", {"test_negative"}),
+        "x + 0": ("x - 0", {"test_positive", "test_negative"}),
+    }
+    for old, (new, want) in mutants.items():
+        (tmp_path / "pkg" / "mod.py").write_text(source.replace(old, new))
+        out = run(f"--mutate-pristine={pristine}", "-rA")
+        for test in ("test_positive", "test_negative"):
+            assert (f"PASSED tests/test_h.py::{test}" in out) == (test in want), (old, out)
+        assert f"PASSED {targets.API_TEST}::test_api" in out, out

@@ -16,19 +16,35 @@ A change outside every function, or in one that the collection which imported th
 called, runs every test. The signatures' test (``targets.API_TEST``) always runs. When
 no test is left, the run passes: the
 mutant survives, since nothing that judges the module runs its code.
+
+The record also keeps, per test, the lines of the module that the test ran (a trace
+function on the module's frames only; ``<calls>.lines.json``). A test that called the
+mutated function but never ran the statement around the changed line (the innermost
+statement whose lines contain it, a whole ``if`` or loop with its body included) cannot
+see the mutant either, and is deselected too: a mutant of undiscounted value iteration's
+certificate then runs the few tests whose MDPs reach it, not every caller of value
+iteration. Tests whose file's import or fixtures saw the function still run whole.
 """
 
 from __future__ import annotations
 
+import ast
 import json
 import sys
 from collections.abc import Generator
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 import pytest
 
-from .run_theorems import IMPORT, _clear_project_caches, _recorder, theorems_to_run
+from .run_theorems import (
+    IMPORT,
+    _clear_project_caches,
+    _recorder,
+    changed_lines,
+    theorems_to_run,
+)
 from .targets import API_TEST
 
 SETUP = "<setup>"
@@ -42,11 +58,53 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     group.addoption("--mutate-pristine", help="the unmutated module: select the tests")
 
 
+def lines_path(calls: Path) -> Path:
+    """Where the record of the lines each test ran is kept, beside the calls file."""
+    return calls.with_suffix(".lines.json")
+
+
+def _line_tracer(path: Path, ran: set[int]) -> Any:
+    """A trace function adding to ``ran`` every line of ``path`` executed: it traces the
+    frames of that file only (the others get no local trace function)."""
+    filename = str(path)
+
+    def local(frame: FrameType, event: str, arg: Any) -> Any:
+        if event == "line":
+            ran.add(frame.f_lineno)
+        return local
+
+    def start(frame: FrameType, event: str, arg: Any) -> Any:
+        if frame.f_code.co_filename != filename:
+            return None
+        ran.add(frame.f_lineno)
+        return local
+
+    return start
+
+
+def statement_spans(source: str, lines: set[int]) -> list[tuple[int, int]] | None:
+    """(first line, last line) of the innermost statement around each of ``lines``, or None
+    when some line is in no statement (a decorator, a blank between statements)."""
+    statements = [n for n in ast.walk(ast.parse(source)) if isinstance(n, ast.stmt)]
+    spans = []
+    for line in lines:
+        around = [
+            (n.lineno, n.end_lineno or n.lineno)
+            for n in statements
+            if n.lineno <= line <= (n.end_lineno or n.lineno)
+        ]
+        if not around:
+            return None
+        spans.append(min(around, key=lambda s: s[1] - s[0]))
+    return spans
+
+
 class _Recorder:
     def __init__(self, module: Path, out: Path) -> None:
         self.module = module
         self.out = out
         self.calls: dict[str, set[int]] = {}
+        self.lines: dict[str, set[int]] = {}
 
     def _record(self, key: str) -> None:
         _clear_project_caches()
@@ -70,12 +128,19 @@ class _Recorder:
     @pytest.hookimpl(hookwrapper=True)
     def pytest_runtest_call(self, item: pytest.Item) -> Generator[None]:
         self._record(item.nodeid)
+        sys.settrace(
+            _line_tracer(self.module, self.lines.setdefault(item.nodeid, set()))
+        )
         yield
+        sys.settrace(None)
         sys.setprofile(None)
 
     def pytest_sessionfinish(self) -> None:
         self.out.write_text(
             json.dumps({k: sorted(v) for k, v in self.calls.items()}, indent=1) + "\n"
+        )
+        lines_path(self.out).write_text(
+            json.dumps({k: sorted(v) for k, v in self.lines.items()}, indent=1) + "\n"
         )
 
 
@@ -83,6 +148,12 @@ class _Selector:
     def __init__(self, module: Path, calls: Path, pristine: Path) -> None:
         self.module = module
         self.calls = {k: set(v) for k, v in json.loads(calls.read_text()).items()}
+        ran = lines_path(calls)
+        self.lines: dict[str, set[int]] | None = (
+            {k: set(v) for k, v in json.loads(ran.read_text()).items()}
+            if ran.is_file()
+            else None
+        )
         self.pristine = pristine
         self.emptied = False
 
@@ -108,6 +179,20 @@ class _Selector:
             k.removesuffix(SETUP) for k in seeing if k.endswith(SETUP) or "::" not in k
         }
         whole_files.add(API_TEST)  # it reads signatures, calling nothing
+        spans = (
+            statement_spans(before, changed_lines(before, after))
+            if self.lines is not None
+            else None
+        )
+        if spans is not None and self.lines is not None:
+            # a test that called the function but never ran the changed statement
+            ran = self.lines
+            seeing = {
+                k
+                for k in seeing
+                if "::" not in k
+                or any(a <= line <= b for line in ran.get(k, ()) for a, b in spans)
+            }
         keep = [
             i for i in items if i.nodeid in seeing or _file(i.nodeid) in whole_files
         ]
