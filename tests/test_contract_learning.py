@@ -990,3 +990,17 @@ def test_initial_tables_of_a_larger_or_other_shape_are_refused(
         match=rf"^{name} must be a finite array of shape {shape}, got shape ",
     ):
         getattr(ref, loop)(*args, np.random.default_rng(0), **{name: table})
+
+
+@pytest.mark.parametrize("option", ["alpha", "epsilon"])
+@pytest.mark.parametrize("value", [True, "0.5", np.inf])
+def test_options_that_are_neither_numbers_nor_schedules_are_refused(
+    option: str, value: Any
+) -> None:
+    """alpha and epsilon are a real number or a schedule t -> value: a bool (which Python
+    counts as an integer), a string or an infinite number is refused, not read as 1.0.
+    Kills ``isinstance(x, bool) and not isinstance(x, numbers.Real)`` in ``_schedule``."""
+    with pytest.raises(
+        ValueError, match=rf"^{option} must be a number or a schedule t -> value, got "
+    ):
+        ref.q_learning(_self_loop_env(), 1, np.random.default_rng(0), **{option: value})

@@ -532,5 +532,8 @@ def test_the_tests_selection_drops_callers_that_never_ran_the_changed_statement(
         (tmp_path / "pkg" / "mod.py").write_text(source.replace(old, new))
         out = run(f"--mutate-pristine={pristine}", "-rA")
         for test in ("test_positive", "test_negative"):
-            assert (f"PASSED tests/test_h.py::{test}" in out) == (test in want), (old, out)
+            assert (f"PASSED tests/test_h.py::{test}" in out) == (test in want), (
+                old,
+                out,
+            )
         assert f"PASSED {targets.API_TEST}::test_api" in out, out
