@@ -490,7 +490,8 @@ def test_the_tests_selection_drops_callers_that_never_ran_the_changed_statement(
     """The record keeps the lines each test ran: a mutant in a branch of h runs only the
     test whose input reaches that branch, not the other caller of h; a mutant of the line
     both run runs both; a multi-line statement counts whole (its changed line is a
-    continuation line, which may never get a line event of its own)."""
+    continuation line, which may never get a line event of its own). With pytest-timeout
+    (the test and mutate extras), a mutant that loops forever fails at the test's limit."""
     (tmp_path / "pkg").mkdir()
     (tmp_path / "pkg" / "__init__.py").write_text("")
     source = (
@@ -537,3 +538,24 @@ def test_the_tests_selection_drops_callers_that_never_ran_the_changed_statement(
                 out,
             )
         assert f"PASSED {targets.API_TEST}::test_api" in out, out
+    # A mutant that loops forever fails at the test's limit, 5 x its recorded duration + 10 s
+    # (the record is rewritten here to a duration that makes the limit 0.5 s).
+    durations = json.loads((tmp_path / "calls.durations.json").read_text())
+    assert set(durations) >= {"tests/test_h.py::test_positive"}
+    (tmp_path / "calls.durations.json").write_text(
+        json.dumps({"tests/test_h.py::test_positive": -1.9})
+    )
+    (tmp_path / "pkg" / "mod.py").write_text(
+        source.replace(
+            "    if x > 0:\n", "    if x > 0:\n        while x > 0:\n            pass\n"
+        )
+    )
+    done = subprocess.run(
+        [*base, f"--mutate-pristine={pristine}", "-x"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 1 and "Timeout" in done.stdout, done.stdout + done.stderr

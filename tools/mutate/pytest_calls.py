@@ -24,6 +24,12 @@ statement whose lines contain it, a whole ``if`` or loop with its body included)
 see the mutant either, and is deselected too: a mutant of undiscounted value iteration's
 certificate then runs the few tests whose MDPs reach it, not every caller of value
 iteration. Tests whose file's import or fixtures saw the function still run whole.
+
+It keeps each test's duration too (``<calls>.durations.json``), and with pytest-timeout
+installed (the ``mutate`` extra) each selected test of a mutant's run gets a limit of
+``timeout_for(seconds)``, five times its recorded duration plus 10 s: a mutant that makes a
+test loop forever fails at that limit instead of at cosmic-ray's limit for the whole run
+(about 11 minutes on learning.py), which it reports as a kill the same way.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from __future__ import annotations
 import ast
 import json
 import sys
+import time
 from collections.abc import Generator
 from pathlib import Path
 from types import FrameType
@@ -61,6 +68,17 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 def lines_path(calls: Path) -> Path:
     """Where the record of the lines each test ran is kept, beside the calls file."""
     return calls.with_suffix(".lines.json")
+
+
+def durations_path(calls: Path) -> Path:
+    """Where the record of each test's duration is kept, beside the calls file."""
+    return calls.with_suffix(".durations.json")
+
+
+def timeout_for(seconds: float) -> float:
+    """A mutant's limit for a test that took ``seconds`` unmutated (under the record's
+    tracing, itself slower): generous, since two modules share the cores."""
+    return 5.0 * seconds + 10.0
 
 
 def _line_tracer(path: Path, ran: set[int]) -> Any:
@@ -105,6 +123,7 @@ class _Recorder:
         self.out = out
         self.calls: dict[str, set[int]] = {}
         self.lines: dict[str, set[int]] = {}
+        self.seconds: dict[str, float] = {}
 
     def _record(self, key: str) -> None:
         _clear_project_caches()
@@ -131,7 +150,9 @@ class _Recorder:
         sys.settrace(
             _line_tracer(self.module, self.lines.setdefault(item.nodeid, set()))
         )
+        start = time.perf_counter()
         yield
+        self.seconds[item.nodeid] = time.perf_counter() - start
         sys.settrace(None)
         sys.setprofile(None)
 
@@ -142,6 +163,7 @@ class _Recorder:
         lines_path(self.out).write_text(
             json.dumps({k: sorted(v) for k, v in self.lines.items()}, indent=1) + "\n"
         )
+        durations_path(self.out).write_text(json.dumps(self.seconds, indent=1) + "\n")
 
 
 class _Selector:
@@ -153,6 +175,10 @@ class _Selector:
             {k: set(v) for k, v in json.loads(ran.read_text()).items()}
             if ran.is_file()
             else None
+        )
+        timed = durations_path(calls)
+        self.seconds: dict[str, float] = (
+            json.loads(timed.read_text()) if timed.is_file() else {}
         )
         self.pristine = pristine
         self.emptied = False
@@ -174,6 +200,7 @@ class _Selector:
         probe = {**self.calls, everything: set(), IMPORT: at_import}
         seeing = set(theorems_to_run(keys, probe, before, after))
         if everything in seeing:  # a change outside every function: all of them
+            self._limit(config, items)
             return
         whole_files = {
             k.removesuffix(SETUP) for k in seeing if k.endswith(SETUP) or "::" not in k
@@ -196,11 +223,21 @@ class _Selector:
         keep = [
             i for i in items if i.nodeid in seeing or _file(i.nodeid) in whole_files
         ]
+        self._limit(config, keep)
         dropped = [i for i in items if i not in keep]
         if dropped:
             config.hook.pytest_deselected(items=dropped)
             items[:] = keep
         self.emptied = not keep
+
+    def _limit(self, config: pytest.Config, items: list[pytest.Item]) -> None:
+        """Each test whose duration the record has gets its limit (with pytest-timeout)."""
+        if not config.pluginmanager.hasplugin("timeout"):
+            return
+        for item in items:
+            if item.nodeid in self.seconds:
+                limit = timeout_for(self.seconds[item.nodeid])
+                item.add_marker(pytest.mark.timeout(limit, method="signal"))
 
     @pytest.hookimpl(trylast=True)
     def pytest_sessionfinish(self, session: pytest.Session, exitstatus: int) -> None:
