@@ -1004,3 +1004,43 @@ def test_options_that_are_neither_numbers_nor_schedules_are_refused(
         ValueError, match=rf"^{option} must be a number or a schedule t -> value, got "
     ):
         ref.q_learning(_self_loop_env(), 1, np.random.default_rng(0), **{option: value})
+
+
+@pytest.mark.parametrize("gamma", [True, "0.5", -0.5, -1e-300, 1.5, np.nan])
+def test_a_gamma_that_is_not_a_number_in_0_1_is_refused(gamma: Any) -> None:
+    """gamma is a real number in [0, 1]: a bool, a string that float() would read, or a
+    number outside [0, 1] (below 0 as above 1) is refused. Kills ``and not isinstance(gamma,
+    numbers.Real)`` and ``-1.0 <= float(gamma)`` in ``_gamma``."""
+    with pytest.raises(ValueError, match=r"^gamma must be a number in \[0, 1\], got "):
+        ref.q_learning(_self_loop_env(), 1, np.random.default_rng(0), gamma=gamma)
+
+
+@pytest.mark.parametrize("alpha", [True, 0.0, -0.5, np.inf])
+def test_tabular_dqn_refuses_an_alpha_that_is_not_a_positive_number(alpha: Any) -> None:
+    """tabular_dqn's alpha is one positive finite number (its optimizer's step): True, which
+    Python counts as 1, is refused too, and up front: also with n_episodes = 0, where the
+    update (``dqn.linear_dqn_step``, which checks alpha as well) never runs. Kills ``and not
+    isinstance(alpha, numbers.Real)``."""
+    for n_episodes in (0, 1):
+        with pytest.raises(
+            ValueError, match=r"^alpha must be a positive finite number, got "
+        ):
+            ref.tabular_dqn(
+                _self_loop_env(), n_episodes, np.random.default_rng(0), alpha=alpha
+            )
+
+
+def test_n_step_sarsa_passes_the_visit_count_to_the_schedule() -> None:
+    """n-step SARSA's step size at (s, a) is alpha(N(s, a)), N the number of earlier updates
+    of (s, a). On one state and one action every update is at (0, 0), so the schedule sees
+    0, 1, 2, ... in order. Kills ``N[st, at] += 2``."""
+    seen: list[int] = []
+
+    def alpha(t: int) -> float:
+        seen.append(int(t))
+        return 0.5
+
+    ref.n_step_sarsa(
+        _self_loop_env(), 2, 4, np.random.default_rng(0), alpha=alpha, max_steps=3
+    )
+    assert seen == list(range(len(seen))) and len(seen) == 12, seen
