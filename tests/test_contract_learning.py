@@ -270,6 +270,7 @@ def test_a_deterministic_policy_is_its_one_hot_stochastic_policy(loop: str) -> N
     ("policy", "message"),
     [
         (np.array([0, 2, 1]), r"^policy has actions outside 0\.\.1$"),
+        (np.array([0, 3, 1]), r"^policy has actions outside 0\.\.1$"),  # not only A
         (np.array([0, -1, 1]), r"^policy has actions outside 0\.\.1$"),
         (
             np.array([[1.0, 0.0], [0.5, 0.6], [1.0, 0.0]]),
