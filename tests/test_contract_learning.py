@@ -1045,3 +1045,25 @@ def test_n_step_sarsa_passes_the_visit_count_to_the_schedule() -> None:
         _self_loop_env(), 2, 4, np.random.default_rng(0), alpha=alpha, max_steps=3
     )
     assert seen == list(range(len(seen))) and len(seen) == 12, seen
+
+
+def test_n_step_td_passes_the_visit_count_to_the_schedule() -> None:
+    """n-step TD's step size at S_tau is alpha(N(S_tau)), N the number of earlier updates of
+    S_tau. On one state every update is of state 0, so the schedule sees 0, 1, 2, ... in
+    order. Kills ``N[s_tau] += 2`` and ``+= 0``."""
+    seen: list[int] = []
+
+    def alpha(t: int) -> float:
+        seen.append(int(t))
+        return 0.5
+
+    ref.n_step_td_prediction(
+        _self_loop_env(),
+        _POLICY,
+        2,
+        4,
+        np.random.default_rng(0),
+        alpha=alpha,
+        max_steps=3,
+    )
+    assert seen == list(range(len(seen))) and len(seen) == 12, seen
