@@ -558,4 +558,5 @@ def test_the_tests_selection_drops_callers_that_never_ran_the_changed_statement(
         text=True,
         timeout=120,
     )
-    assert done.returncode == 1 and "Timeout" in done.stdout, done.stdout + done.stderr
+    out = done.stdout + done.stderr
+    assert done.returncode != 0 and "Timeout" in out, out

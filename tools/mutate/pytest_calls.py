@@ -29,7 +29,10 @@ It keeps each test's duration too (``<calls>.durations.json``), and with pytest-
 installed (the ``mutate`` extra) each selected test of a mutant's run gets a limit of
 ``timeout_for(seconds)``, five times its recorded duration plus 10 s: a mutant that makes a
 test loop forever fails at that limit instead of at cosmic-ray's limit for the whole run
-(about 11 minutes on learning.py), which it reports as a kill the same way.
+(about 11 minutes on learning.py), which it reports as a kill the same way. The limit ends
+the whole process (pytest-timeout's ``thread`` method): with the ``signal`` method the
+exception it raises inside a Hypothesis test starts Hypothesis's shrinking, which replays
+the looping example with no limit left.
 """
 
 from __future__ import annotations
@@ -237,7 +240,7 @@ class _Selector:
         for item in items:
             if item.nodeid in self.seconds:
                 limit = timeout_for(self.seconds[item.nodeid])
-                item.add_marker(pytest.mark.timeout(limit, method="signal"))
+                item.add_marker(pytest.mark.timeout(limit, method="thread"))
 
     @pytest.hookimpl(trylast=True)
     def pytest_sessionfinish(self, session: pytest.Session, exitstatus: int) -> None:
