@@ -860,3 +860,17 @@ def test_value_iteration_stops_at_an_exact_fixed_point_when_the_threshold_underf
     res = ref.value_iteration(_one_state(1.0, 0.5), tol=5e-324, max_iterations=200)
     np.testing.assert_array_equal(res.V, [2.0])
     assert res.residuals[-1] == 0.0 and res.iterations == res.residuals.size
+
+
+def test_the_certificate_of_modified_policy_iteration_is_strict() -> None:
+    """MPI stops once ||T V - V||_inf < tol (1 - gamma) / (2 gamma), strictly (Puterman 1994,
+    Theorem 6.3.1 needs the strict bound for the tol/2 margin). One state earning 0 with
+    gamma = 1/2 and tol = 1 has threshold 1/2; from V0 = 1, T V0 = 1/2 and the first
+    residual is exactly 1/2 (all in binary), so MPI (m = 0) does not stop there but after the
+    second improvement, with residual 1/4 and V = T V = 1/4. Kills ``> threshold`` in
+    ``_certified_result``."""
+    mdp = TabularMDP(np.ones((1, 1, 1)), [[0.0]], 0.5)
+    res = ref.modified_policy_iteration(mdp, m=0, tol=1.0, V0=[1.0])
+    assert res.iterations == 2, res
+    np.testing.assert_array_equal(res.residuals, [0.5, 0.25])
+    np.testing.assert_array_equal(res.V, [0.25])
