@@ -874,3 +874,15 @@ def test_the_certificate_of_modified_policy_iteration_is_strict() -> None:
     assert res.iterations == 2, res
     np.testing.assert_array_equal(res.residuals, [0.5, 0.25])
     np.testing.assert_array_equal(res.V, [0.25])
+
+
+def test_the_linear_program_says_when_it_fails() -> None:
+    """Under gamma = 1, state 0 can loop on itself earning 1 forever (action 0) or end
+    (action 1, into terminal state 1). A proper policy exists, but V* is infinite, so the
+    constraint V(0) >= 1 + V(0) makes the linear program infeasible: linear_programming
+    says so rather than return HiGHS's empty result. Kills ``res.status < 0``."""
+    P = np.zeros((2, 2, 2))
+    P[0, 0, 0] = P[0, 1, 1] = P[1, :, 1] = 1.0
+    mdp = TabularMDP(P, [[1.0, 0.0], [0.0, 0.0]], 1.0)
+    with pytest.raises(ValueError, match=r"^the linear program failed: "):
+        ref.linear_programming(mdp)
