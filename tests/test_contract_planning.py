@@ -886,3 +886,15 @@ def test_the_linear_program_says_when_it_fails() -> None:
     mdp = TabularMDP(P, [[1.0, 0.0], [0.0, 0.0]], 1.0)
     with pytest.raises(ValueError, match=r"^the linear program failed: "):
         ref.linear_programming(mdp)
+
+
+def test_value_iteration_stops_strictly_below_its_threshold() -> None:
+    """Value iteration stops at the first sweep with ||V_{k+1} - V_k||_inf < tol (1 - gamma)
+    / (2 gamma), strictly. One state earning 0 with gamma = 1/2 and tol = 1 has threshold
+    1/2; from V0 = 1 the first sweep's residual is exactly 1/2 (all in binary), so it goes on
+    to the second, with residual 1/4. Kills ``residual <= threshold``."""
+    mdp = TabularMDP(np.ones((1, 1, 1)), [[0.0]], 0.5)
+    res = ref.value_iteration(mdp, tol=1.0, V0=[1.0])
+    assert res.iterations == 2, res
+    np.testing.assert_array_equal(res.residuals, [0.5, 0.25])
+    np.testing.assert_array_equal(res.V, [0.25])
