@@ -887,11 +887,11 @@ def test_discrete_spaces_that_do_not_start_at_0_are_refused(
         ref.q_learning(env, 1, np.random.default_rng(0))
 
 
-@pytest.mark.parametrize("n", [2.5, 1.0, "2"])
-def test_the_n_step_loops_refuse_an_n_that_is_not_an_integer(n: Any) -> None:
-    """n counts steps: 2.5, the float 1.0 and a string are refused like 0 and True, by n-step
-    SARSA and n-step TD alike. Kills ``isinstance(n, bool) and not isinstance(n,
-    numbers.Integral)`` in both."""
+@pytest.mark.parametrize("n", [2.5, 1.0, "2", 0, -1])
+def test_the_n_step_loops_refuse_an_n_that_is_not_a_positive_integer(n: Any) -> None:
+    """n counts steps, at least one: 2.5, the float 1.0, a string, 0 and -1 are refused, by
+    n-step SARSA and n-step TD alike. Kills ``isinstance(n, bool) and not isinstance(n,
+    numbers.Integral)`` in both, and n-step SARSA's ``n < 0``."""
     with pytest.raises(ValueError, match=r"^n must be a positive integer, got "):
         ref.n_step_sarsa(_self_loop_env(), n, 1, np.random.default_rng(0))
     with pytest.raises(ValueError, match=r"^n must be a positive integer, got "):
