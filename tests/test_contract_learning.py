@@ -938,15 +938,18 @@ def test_a_batch_with_action_minus_1_is_refused() -> None:
         ([0.0, 0.5, 2.0], r"^discount_t\[2\] = 2\.0 is not in \[0, 1\]$"),
         ([1.0, 0.5, -0.5], r"^discount_t\[2\] = -0\.5 is not in \[0, 1\]$"),
         ([0.0, 1.0, np.nan], r"^discount_t\[2\] = nan is not in \[0, 1\]$"),
+        # two bad entries: the first is named, not the last
+        ([0.5, 2.0, 0.5, 3.0], r"^discount_t\[1\] = 2\.0 is not in \[0, 1\]$"),
     ],
 )
 def test_a_bad_discount_is_named_after_edges_0_and_1(
     discounts: list[float], message: str
 ) -> None:
     """Discounts of exactly 0 and 1 are valid, so the message names the later bad entry, not
-    an edge before it. Kills ``d > 0`` and ``d < 1`` in the index that ``_sequence`` reports."""
+    an edge before it, and of two bad entries the first. Kills ``d > 0``, ``d < 1`` and
+    ``[-1]`` in the index that ``_sequence`` reports."""
     with pytest.raises(ValueError, match=message):
-        ref.discounted_returns(np.zeros(3), np.array(discounts))
+        ref.discounted_returns(np.zeros(len(discounts)), np.array(discounts))
 
 
 @pytest.mark.parametrize("n_episodes", [2.5, 1.0, True])
