@@ -825,24 +825,20 @@ SCHEDULED: dict[str, Callable[[Any], Any]] = {
     "n_step_td_prediction": lambda a: ref.n_step_td_prediction(
         _self_loop_env(), _POLICY, 2, 2, np.random.default_rng(0), alpha=a, max_steps=3
     ),
-    "td_lambda_prediction": lambda a: ref.td_lambda_prediction(
-        _self_loop_env(),
-        _POLICY,
-        0.5,
-        2,
-        np.random.default_rng(0),
-        alpha=a,
-        max_steps=3,
-    ),
-    "lambda_return_prediction": lambda a: ref.lambda_return_prediction(
-        _self_loop_env(),
-        _POLICY,
-        0.5,
-        2,
-        np.random.default_rng(0),
-        alpha=a,
-        max_steps=3,
-    ),
+    **{
+        name: (
+            lambda a, name=name: getattr(ref, name)(
+                _self_loop_env(),
+                _POLICY,
+                0.5,
+                2,
+                np.random.default_rng(0),
+                alpha=a,
+                max_steps=3,
+            )
+        )
+        for name in ("td_lambda_prediction", "lambda_return_prediction")
+    },  # fmt: skip
     **{
         name: (
             lambda a, name=name: getattr(ref, name)(

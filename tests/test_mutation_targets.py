@@ -16,6 +16,7 @@ import os
 import re
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -438,26 +439,18 @@ def test_an_equivalent_entry_with_a_scope_matches_only_in_that_definition() -> N
     assert b.outcome == "equivalent"
 
 
-def test_the_tests_selection_keeps_the_callers_and_the_signatures_test(
-    tmp_path: Path,
-) -> None:
-    """tools.mutate.pytest_calls on a project of two functions: the unmutated run records
-    which test calls which, and a mutant of g runs g's test and the signatures' test
-    (which calls nothing), deselecting f's; a mutant of f runs f's."""
+def _selection_project(
+    tmp_path: Path, source: str, tests: dict[str, str]
+) -> tuple[list[str], dict[str, str], Path]:
+    """A project ``pkg/mod.py`` = ``source`` with the test files ``tests`` (name: text) and
+    the signatures' test: (the pytest command with tools.mutate.pytest_calls, its
+    environment, the pristine copy of the module)."""
     (tmp_path / "pkg").mkdir()
     (tmp_path / "pkg" / "__init__.py").write_text("")
-    # (not on line 1, which the record keeps for the import of the module)
-    source = (
-        '"""m."""\n\n\ndef f(x):\n    return x + 1\n\n\ndef g(x):\n    return x * 2\n'
-    )
     (tmp_path / "pkg" / "mod.py").write_text(source)
     (tmp_path / "tests").mkdir()
-    (tmp_path / "tests" / "test_f.py").write_text(
-        "from pkg.mod import f\n\n\ndef test_f():\n    assert f(1) == 2\n"
-    )
-    (tmp_path / "tests" / "test_g.py").write_text(
-        "from pkg.mod import g\n\n\ndef test_g():\n    assert g(2) == 4\n"
-    )
+    for name, text in tests.items():
+        (tmp_path / "tests" / name).write_text(text)
     (tmp_path / Path(targets.API_TEST)).write_text("def test_api():\n    pass\n")
     pristine = tmp_path / "pristine.py"
     pristine.write_text(source)
@@ -465,7 +458,10 @@ def test_the_tests_selection_keeps_the_callers_and_the_signatures_test(
     base = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p"]
     base += ["tools.mutate.pytest_calls", "--mutate-module=pkg/mod.py"]
     base += [f"--mutate-calls={tmp_path / 'calls.json'}", "tests"]
+    return base, env, pristine
 
+
+def _runner(tmp_path: Path, base: list[str], env: dict[str, str]) -> Callable[..., str]:
     def run(*extra: str) -> str:
         done = subprocess.run(
             [*base, *extra], cwd=tmp_path, env=env, capture_output=True, text=True
@@ -473,6 +469,25 @@ def test_the_tests_selection_keeps_the_callers_and_the_signatures_test(
         assert done.returncode == 0, done.stdout + done.stderr
         return done.stdout
 
+    return run
+
+
+def test_the_tests_selection_keeps_the_callers_and_the_signatures_test(
+    tmp_path: Path,
+) -> None:
+    """tools.mutate.pytest_calls on a project of two functions: the unmutated run records
+    which test calls which, and a mutant of g runs g's test and the signatures' test
+    (which calls nothing), deselecting f's; a mutant of f runs f's."""
+    # (not on line 1, which the record keeps for the import of the module)
+    source = (
+        '"""m."""\n\n\ndef f(x):\n    return x + 1\n\n\ndef g(x):\n    return x * 2\n'
+    )
+    tests = {
+        "test_f.py": "from pkg.mod import f\n\n\ndef test_f():\n    assert f(1) == 2\n",
+        "test_g.py": "from pkg.mod import g\n\n\ndef test_g():\n    assert g(2) == 4\n",
+    }
+    base, env, pristine = _selection_project(tmp_path, source, tests)
+    run = _runner(tmp_path, base, env)
     assert "3 passed" in run("--mutate-record")
     (tmp_path / "pkg" / "mod.py").write_text(source.replace("x * 2", "x * 3 - 2"))
     out = run(f"--mutate-pristine={pristine}", "-rA")
@@ -492,33 +507,18 @@ def test_the_tests_selection_drops_callers_that_never_ran_the_changed_statement(
     both run runs both; a multi-line statement counts whole (its changed line is a
     continuation line, which may never get a line event of its own). With pytest-timeout
     (the test and mutate extras), a mutant that loops forever fails at the test's limit."""
-    (tmp_path / "pkg").mkdir()
-    (tmp_path / "pkg" / "__init__.py").write_text("")
     source = (
         '"""m."""\n\n\ndef h(x):\n    y = x + 0\n    if x > 0:\n'
         "        return (\n            y * 2\n        )\n    return y - 1\n"
     )
-    (tmp_path / "pkg" / "mod.py").write_text(source)
-    (tmp_path / "tests").mkdir()
-    (tmp_path / "tests" / "test_h.py").write_text(
-        "from pkg.mod import h\n\n\ndef test_positive():\n    assert h(2) == 4\n\n\n"
-        "def test_negative():\n    assert h(-2) == -3\n"
-    )
-    (tmp_path / Path(targets.API_TEST)).write_text("def test_api():\n    pass\n")
-    pristine = tmp_path / "pristine.py"
-    pristine.write_text(source)
-    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
-    base = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p"]
-    base += ["tools.mutate.pytest_calls", "--mutate-module=pkg/mod.py"]
-    base += [f"--mutate-calls={tmp_path / 'calls.json'}", "tests"]
-
-    def run(*extra: str) -> str:
-        done = subprocess.run(
-            [*base, *extra], cwd=tmp_path, env=env, capture_output=True, text=True
+    tests = {
+        "test_h.py": (
+            "from pkg.mod import h\n\n\ndef test_positive():\n    assert h(2) == 4\n\n\n"
+            "def test_negative():\n    assert h(-2) == -3\n"
         )
-        assert done.returncode == 0, done.stdout + done.stderr
-        return done.stdout
-
+    }
+    base, env, pristine = _selection_project(tmp_path, source, tests)
+    run = _runner(tmp_path, base, env)
     assert "3 passed" in run("--mutate-record")
     lines = json.loads((tmp_path / "calls.lines.json").read_text())
     assert 8 in lines["tests/test_h.py::test_positive"]
