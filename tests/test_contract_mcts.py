@@ -310,6 +310,8 @@ def test_mcts_backup_names_the_bad_entry_and_leaves_its_inputs_alone() -> None:
         ref.mcts_backup([0.0, 0.0], [0], [0, 1], 1.0)
     with _raises("q, n and movers must have one length, got 1, 1, 2"):
         ref.mcts_backup([0.0], [0], [0, 1], 1.0)
+    with _raises("q, n and movers must have one length, got 2, 1, 1"):  # q alone longer
+        ref.mcts_backup([0.0, 0.0], [0], [0], 1.0)
     for g in (math.inf, -math.inf, math.nan):
         with _raises(f"the return g must be finite, got {g!r}"):
             ref.mcts_backup([0.0], [0], [0], g)
