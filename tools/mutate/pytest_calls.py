@@ -30,9 +30,10 @@ installed (the ``mutate`` extra) each selected test of a mutant's run gets a lim
 ``timeout_for(seconds)``, five times its recorded duration plus 10 s: a mutant that makes a
 test loop forever fails at that limit instead of at cosmic-ray's limit for the whole run
 (about 11 minutes on learning.py), which it reports as a kill the same way. The limit ends
-the whole process (pytest-timeout's ``thread`` method): with the ``signal`` method the
-exception it raises inside a Hypothesis test starts Hypothesis's shrinking, which replays
-the looping example with no limit left.
+the whole process (pytest-timeout's ``thread`` method): under the ``signal`` method a
+looping planning mutant ran on for minutes past its limit (most likely because the
+exception it raises inside a Hypothesis test is taken as a failing example, which
+Hypothesis then replays with no limit left).
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ from .run_theorems import (
     _clear_project_caches,
     _recorder,
     changed_lines,
+    innermost_spans,
     theorems_to_run,
 )
 from .targets import API_TEST
@@ -106,18 +108,12 @@ def _line_tracer(path: Path, ran: set[int]) -> Any:
 def statement_spans(source: str, lines: set[int]) -> list[tuple[int, int]] | None:
     """(first line, last line) of the innermost statement around each of ``lines``, or None
     when some line is in no statement (a decorator, a blank between statements)."""
-    statements = [n for n in ast.walk(ast.parse(source)) if isinstance(n, ast.stmt)]
-    spans = []
-    for line in lines:
-        around = [
-            (n.lineno, n.end_lineno or n.lineno)
-            for n in statements
-            if n.lineno <= line <= (n.end_lineno or n.lineno)
-        ]
-        if not around:
-            return None
-        spans.append(min(around, key=lambda s: s[1] - s[0]))
-    return spans
+    statements = [
+        (n.lineno, n.end_lineno or n.lineno)
+        for n in ast.walk(ast.parse(source))
+        if isinstance(n, ast.stmt)
+    ]
+    return innermost_spans(statements, lines)
 
 
 class _Recorder:
@@ -209,14 +205,14 @@ class _Selector:
             k.removesuffix(SETUP) for k in seeing if k.endswith(SETUP) or "::" not in k
         }
         whole_files.add(API_TEST)  # it reads signatures, calling nothing
+        ran = self.lines
         spans = (
-            statement_spans(before, changed_lines(before, after))
-            if self.lines is not None
-            else None
+            None
+            if ran is None
+            else statement_spans(before, changed_lines(before, after))
         )
-        if spans is not None and self.lines is not None:
+        if ran is not None and spans is not None:
             # a test that called the function but never ran the changed statement
-            ran = self.lines
             seeing = {
                 k
                 for k in seeing

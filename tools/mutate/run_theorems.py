@@ -204,6 +204,20 @@ def function_spans(source: str) -> list[tuple[int, int]]:
     return spans
 
 
+def innermost_spans(
+    spans: list[tuple[int, int]], lines: set[int]
+) -> list[tuple[int, int]] | None:
+    """For each of ``lines``, the shortest of ``spans`` (first line, last line) that contains
+    it; None when some line is in none of them."""
+    needed = []
+    for line in lines:
+        around = [s for s in spans if s[0] <= line <= s[1]]
+        if not around:
+            return None
+        needed.append(min(around, key=lambda s: s[1] - s[0]))
+    return needed
+
+
 def theorems_to_run(
     ids: tuple[str, ...], calls: dict[str, set[int]], before: str, after: str
 ) -> tuple[str, ...]:
@@ -212,13 +226,9 @@ def theorems_to_run(
     For each changed line, the innermost function around it; a theorem can see the change
     if, unmutated, it called that function or a function defined inside it (their code
     objects' first lines are in its span). A change outside every function: all of them."""
-    spans = function_spans(before)
-    needed: list[tuple[int, int]] = []
-    for line in changed_lines(before, after):
-        around = [s for s in spans if s[0] <= line <= s[1]]
-        if not around:
-            return ids
-        needed.append(min(around, key=lambda s: s[1] - s[0]))
+    needed = innermost_spans(function_spans(before), changed_lines(before, after))
+    if needed is None:
+        return ids
     if any(a <= first <= b for a, b in needed for first in calls.get(IMPORT, ())):
         return ids
     return tuple(
