@@ -419,9 +419,13 @@ def test_gamma_defaults_to_the_environments_and_an_explicit_one_wins(
     passed wins, the edges 0 and 1 included. TD(0) with alpha = 1 and the policy "action 0":
     episode 1 sets V(1) = R(1, 0) = 1; episode 2 sets V(0) = R(0, 0) + gamma V(1) = gamma."""
     res = ref.td0_prediction(
-        _two_step_env(), np.array([0, 0, 0]), 2, np.random.default_rng(0), alpha=1.0,
+        _two_step_env(),
+        np.array([0, 0, 0]),
+        2,
+        np.random.default_rng(0),
+        alpha=1.0,
         gamma=gamma,
-    )  # fmt: skip
+    )
     assert res.V[0] == expected and res.V[1] == 1.0
 
 
@@ -761,8 +765,11 @@ def test_documented_defaults() -> None:
         assert d["max_steps"] == ref.learning.MAX_STEPS == 10_000
     d = defaults(ref.tabular_dqn)
     assert (d["alpha"], d["epsilon"], d["batch_size"], d["buffer_size"]) == (
-        0.1, 0.1, 32, 10_000,
-    )  # fmt: skip
+        0.1,
+        0.1,
+        32,
+        10_000,
+    )
     assert (d["target_every"], d["double"]) == (100, False)
 
 
@@ -838,7 +845,7 @@ SCHEDULED: dict[str, Callable[[Any], Any]] = {
             )
         )
         for name in ("td_lambda_prediction", "lambda_return_prediction")
-    },  # fmt: skip
+    },
     **{
         name: (
             lambda a, name=name: getattr(ref, name)(
@@ -896,20 +903,28 @@ def test_the_n_step_loops_refuse_an_n_that_is_not_a_positive_integer(n: Any) -> 
         )
 
 
-def test_double_q_learning_counts_each_tables_updates_one_by_one() -> None:
-    """The step size of an update of table i at (s, a) is alpha(N_i(s, a)), N_i the number of
-    earlier updates of table i at (s, a) (van Hasselt 2010, Algorithm 1, with a count per
-    table). On one state and one action every update is at (0, 0), so the schedule sees 0, 1,
-    2, ... of each table: each count k > 0 is passed at most as often as k - 1, and 0 is
-    passed once or twice. Kills ``counts[i][s, a] += 2`` (0, 2, 4, ...)."""
+def _schedule_arguments(run: Callable[[Any], Any]) -> list[int]:
+    """The counts with which ``run(alpha)`` calls its schedule alpha (a constant 0.5)."""
     seen: list[int] = []
 
     def alpha(t: int) -> float:
         seen.append(int(t))
         return 0.5
 
-    ref.double_q_learning(
-        _self_loop_env(), 20, np.random.default_rng(0), alpha=alpha, max_steps=1
+    run(alpha)
+    return seen
+
+
+def test_double_q_learning_counts_each_tables_updates_one_by_one() -> None:
+    """The step size of an update of table i at (s, a) is alpha(N_i(s, a)), N_i the number of
+    earlier updates of table i at (s, a) (van Hasselt 2010, Algorithm 1, with a count per
+    table). On one state and one action every update is at (0, 0), so the schedule sees 0, 1,
+    2, ... of each table: each count k > 0 is passed at most as often as k - 1, and 0 is
+    passed once or twice. Kills ``counts[i][s, a] += 2`` (0, 2, 4, ...)."""
+    seen = _schedule_arguments(
+        lambda alpha: ref.double_q_learning(
+            _self_loop_env(), 20, np.random.default_rng(0), alpha=alpha, max_steps=1
+        )
     )
     tally = np.bincount(seen)
     assert len(seen) == 20 and 1 <= tally[0] <= 2, seen
@@ -1035,39 +1050,23 @@ def test_tabular_dqn_refuses_an_alpha_that_is_not_a_positive_number(alpha: Any) 
             )
 
 
-def test_n_step_sarsa_passes_the_visit_count_to_the_schedule() -> None:
-    """n-step SARSA's step size at (s, a) is alpha(N(s, a)), N the number of earlier updates
-    of (s, a). On one state and one action every update is at (0, 0), so the schedule sees
-    0, 1, 2, ... in order. Kills ``N[st, at] += 2``."""
-    seen: list[int] = []
-
-    def alpha(t: int) -> float:
-        seen.append(int(t))
-        return 0.5
-
-    ref.n_step_sarsa(
-        _self_loop_env(), 2, 4, np.random.default_rng(0), alpha=alpha, max_steps=3
-    )
-    assert seen == list(range(len(seen))) and len(seen) == 12, seen
-
-
-def test_n_step_td_passes_the_visit_count_to_the_schedule() -> None:
-    """n-step TD's step size at S_tau is alpha(N(S_tau)), N the number of earlier updates of
-    S_tau. On one state every update is of state 0, so the schedule sees 0, 1, 2, ... in
-    order. Kills ``N[s_tau] += 2`` and ``+= 0``."""
-    seen: list[int] = []
-
-    def alpha(t: int) -> float:
-        seen.append(int(t))
-        return 0.5
-
-    ref.n_step_td_prediction(
-        _self_loop_env(),
-        _POLICY,
-        2,
-        4,
-        np.random.default_rng(0),
-        alpha=alpha,
-        max_steps=3,
+@pytest.mark.parametrize("loop", ["n_step_sarsa", "n_step_td_prediction"])
+def test_the_n_step_loops_pass_the_visit_count_to_the_schedule(loop: str) -> None:
+    """The n-step loops' step size at S_tau (and A_tau) is alpha(N), N the number of earlier
+    updates there. On one state and one action every update is at the same place, so the
+    schedule sees 0, 1, 2, ... in order: 4 episodes of 3 steps, 12 updates. Kills
+    ``N[st, at] += 2`` in n_step_sarsa, ``N[s_tau] += 2`` and ``+= 0`` in
+    n_step_td_prediction."""
+    data = () if loop == "n_step_sarsa" else (_POLICY,)
+    seen = _schedule_arguments(
+        lambda alpha: getattr(ref, loop)(
+            _self_loop_env(),
+            *data,
+            2,
+            4,
+            np.random.default_rng(0),
+            alpha=alpha,
+            max_steps=3,
+        )
     )
     assert seen == list(range(len(seen))) and len(seen) == 12, seen

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from typing import Any
 
 import numpy as np
 import pytest
@@ -862,15 +863,23 @@ def test_value_iteration_stops_at_an_exact_fixed_point_when_the_threshold_underf
     assert res.residuals[-1] == 0.0 and res.iterations == res.residuals.size
 
 
-def test_the_certificate_of_modified_policy_iteration_is_strict() -> None:
-    """MPI stops once ||T V - V||_inf < tol (1 - gamma) / (2 gamma), strictly (Puterman 1994,
-    Theorem 6.3.1 needs the strict bound for the tol/2 margin). One state earning 0 with
-    gamma = 1/2 and tol = 1 has threshold 1/2; from V0 = 1, T V0 = 1/2 and the first
-    residual is exactly 1/2 (all in binary), so MPI (m = 0) does not stop there but after the
-    second improvement, with residual 1/4 and V = T V = 1/4. Kills ``> threshold`` in
+@pytest.mark.parametrize(
+    "planner",
+    [
+        lambda mdp: ref.value_iteration(mdp, tol=1.0, V0=[1.0]),
+        lambda mdp: ref.modified_policy_iteration(mdp, m=0, tol=1.0, V0=[1.0]),
+    ],
+    ids=["value iteration", "MPI"],
+)
+def test_the_stopping_rule_is_strictly_below_the_threshold(planner: Any) -> None:
+    """Value iteration and MPI stop once ||T V - V||_inf < tol (1 - gamma) / (2 gamma),
+    strictly (Puterman 1994, Theorem 6.3.1 needs the strict bound for the tol/2 margin).
+    One state earning 0 with gamma = 1/2 and tol = 1 has threshold 1/2; from V0 = 1,
+    T V0 = 1/2 and the first residual is exactly 1/2 (all in binary), so neither stops there
+    but at the second sweep (MPI with m = 0: improvement), with residual 1/4 and
+    V = T V = 1/4. Kills ``residual <= threshold`` in value_iteration and ``> threshold`` in
     ``_certified_result``."""
-    mdp = TabularMDP(np.ones((1, 1, 1)), [[0.0]], 0.5)
-    res = ref.modified_policy_iteration(mdp, m=0, tol=1.0, V0=[1.0])
+    res = planner(_one_state(0.0, 0.5))
     assert res.iterations == 2, res
     np.testing.assert_array_equal(res.residuals, [0.5, 0.25])
     np.testing.assert_array_equal(res.V, [0.25])
@@ -886,15 +895,3 @@ def test_the_linear_program_says_when_it_fails() -> None:
     mdp = TabularMDP(P, [[1.0, 0.0], [0.0, 0.0]], 1.0)
     with pytest.raises(ValueError, match=r"^the linear program failed: "):
         ref.linear_programming(mdp)
-
-
-def test_value_iteration_stops_strictly_below_its_threshold() -> None:
-    """Value iteration stops at the first sweep with ||V_{k+1} - V_k||_inf < tol (1 - gamma)
-    / (2 gamma), strictly. One state earning 0 with gamma = 1/2 and tol = 1 has threshold
-    1/2; from V0 = 1 the first sweep's residual is exactly 1/2 (all in binary), so it goes on
-    to the second, with residual 1/4. Kills ``residual <= threshold``."""
-    mdp = TabularMDP(np.ones((1, 1, 1)), [[0.0]], 0.5)
-    res = ref.value_iteration(mdp, tol=1.0, V0=[1.0])
-    assert res.iterations == 2, res
-    np.testing.assert_array_equal(res.residuals, [0.5, 0.25])
-    np.testing.assert_array_equal(res.V, [0.25])

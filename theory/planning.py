@@ -748,6 +748,7 @@ def _krylov_example(draw: Any) -> dict[str, Any]:
         "mdp": mdp,
         "policy": draw(sts.policies(mdp)),
         "solver": draw(st.sampled_from(["bicgstab", "gmres"])),
+        # the default 1e-12 half of the time; 0.0, which no solver reaches, forces the fallback
         "rtol": draw(st.sampled_from([1e-12, 1e-12, 1e-9, 0.0])),
     }
 
