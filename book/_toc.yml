@@ -36,5 +36,6 @@ parts:
   - caption: Appendix
     chapters:
       - file: theorems
+      - file: contracts
       - file: published
       - file: performance

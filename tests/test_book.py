@@ -22,7 +22,7 @@ BOOK = ROOT / "book"
 
 
 #: Pages that are not chapters: no figure is expected of them.
-NO_FIGURES = {"intro", "notation", "theorems", "published"}
+NO_FIGURES = {"intro", "notation", "theorems", "contracts", "published"}
 
 
 def _chapters() -> list[str]:

@@ -433,8 +433,45 @@ WRONG_FOR: dict[tuple[str, str], Callable[..., Any]] = {
 }
 
 
+def lenient(name: str) -> Callable[..., Any]:
+    """The reference's ``name``, accepting what it refuses: the wrong version of a function
+    for an input contract (:mod:`theory.contracts`), whose checks feed invalid input only."""
+    fn = getattr(ref, name)
+
+    def accepting(*args: Any, **kwargs: Any) -> Any:
+        """BUG: invalid input accepted, None returned in place of a ValueError."""
+        try:
+            return fn(*args, **kwargs)
+        except ValueError:
+            return None
+
+    return accepting
+
+
+def mute(name: str) -> Callable[..., Any]:
+    """The reference's ``name``, refusing with a message that names nothing."""
+    fn = getattr(ref, name)
+
+    def refusing(*args: Any, **kwargs: Any) -> Any:
+        """BUG: a ValueError that does not say what is wrong or where."""
+        try:
+            return fn(*args, **kwargs)
+        except ValueError:
+            raise ValueError("invalid input") from None
+
+    return refusing
+
+
+def is_contract(thm: theory.Theorem) -> bool:
+    return thm.check.__module__.startswith("theory.contracts.")
+
+
 def wrong_version(theorem_id: str, name: str) -> Callable[..., Any]:
-    return WRONG_FOR.get((theorem_id, name)) or WRONG.get(name) or perturbed(name)
+    if (theorem_id, name) in WRONG_FOR:
+        return WRONG_FOR[theorem_id, name]
+    if is_contract(theory.get(theorem_id)):
+        return lenient(name)
+    return WRONG.get(name) or perturbed(name)
 
 
 # ---------------------------------------------------------------- the tests
@@ -466,6 +503,25 @@ def test_check_catches_a_wrong_function(thm: theory.Theorem, name: str) -> None:
     )
     # Failing because there is no wrong version to run proves nothing.
     assert "no generic perturbation" not in str(result.error), result.error
+
+
+CONTRACT_PAIRS = [(thm, name) for thm, name in PAIRS if is_contract(thm)]
+
+
+@pytest.mark.parametrize(
+    ("thm", "name"), CONTRACT_PAIRS, ids=[f"{t.id}:{n}" for t, n in CONTRACT_PAIRS]
+)
+def test_contract_reads_the_message(thm: theory.Theorem, name: str) -> None:
+    """An input contract fails a function that refuses with a message naming nothing."""
+    impl = overlay(**{name: mute(name)})
+    result = theory.run_theorem(
+        thm, impl, max_examples=MAX_EXAMPLES, seed_value=0, shrink=False
+    )
+    assert not result.passed, (
+        f"{thm.id} passes {result.examples} examples when {name} refuses with the "
+        "message 'invalid input': it never asks what the message names"
+    )
+    assert "does not name" in str(result.error), result.error
 
 
 @pytest.mark.parametrize("thm", THEOREMS, ids=[t.id for t in THEOREMS])

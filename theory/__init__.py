@@ -15,6 +15,7 @@ from . import deep_q as _deep_q  # noqa: F401
 from . import policy_gradient as _policy_gradient  # noqa: F401
 from . import continuous_control as _continuous_control  # noqa: F401
 from . import mcts as _mcts  # noqa: F401
+from . import contracts as _contracts  # noqa: F401
 
 # isort: on
 from . import strategies, symbolic

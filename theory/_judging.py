@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -9,7 +11,7 @@ import numpy as np
 from reference import TabularMDP
 
 from . import oracles
-from .registry import TheoremViolation
+from .registry import ImplementationRaised, TheoremViolation
 
 __all__ = [
     "vector",
@@ -18,6 +20,8 @@ __all__ = [
     "value_scale",
     "tolerance",
     "call",
+    "refuses",
+    "names",
     "fmt",
     "sup",
 ]
@@ -40,6 +44,53 @@ def call(impl: Any, name: str, *args: Any, **kwargs: Any) -> Any:
             f"the implementation under test has no function {name!r}"
         )
     return fn(*args, **kwargs)
+
+
+#: The place the grader's worker appends to a message: `` (File '...', line N, in f)``.
+_WHERE = re.compile(r" \(File '[^']*', line \d+, in [^)]*\)(?=»?$)")
+
+
+def names(message: str, token: str) -> bool:
+    """Whether ``message`` names ``token`` (``"V[3]"``, ``"gamma"``): the token occurs with
+    no letter, digit or underscore on either side, so ``"V[1]"`` is not named by ``"V[10]"``
+    or ``"QV[1]"``, nor ``"gamma"`` by ``"gammas"``."""
+    pattern = r"(?<![A-Za-z0-9_])" + re.escape(token) + r"(?![A-Za-z0-9_])"
+    return re.search(pattern, message) is not None
+
+
+def refuses(
+    impl: Any,
+    name: str,
+    *args: Any,
+    what: str,
+    naming: Sequence[str] = (),
+    **kwargs: Any,
+) -> None:
+    """``impl.name(*args, **kwargs)`` refuses ``what`` (an invalid input, in words): it raises
+    ``ValueError`` whose message names every token of ``naming`` (see :func:`names`), the
+    DESIGN contract "raises ValueError naming what is wrong and where"; else a violation.
+
+    Any other exception (a ``TypeError``, a ``NotImplementedError``, a violation from the
+    grader's sandbox other than a ``ValueError``) propagates: it is not a refusal. In the
+    grader's sandbox only the type's name comes back, so there a subclass of ``ValueError``
+    does not count as one; in process it does.
+    """
+    try:
+        call(impl, name, *args, **kwargs)
+    except ImplementationRaised as raised:
+        if raised.error_type != "ValueError":
+            raise
+        message = _WHERE.sub("", raised.error_message)
+    except ValueError as exc:
+        message = str(exc)
+    else:
+        raise TheoremViolation(f"{name} accepted {what}; it must raise ValueError")
+    missing = [token for token in naming if not names(message, token)]
+    if missing:
+        raise TheoremViolation(
+            f"{name} refused {what}, but its message does not name "
+            f"{', '.join(missing)}: {message!r}"
+        )
 
 
 def vector(out: Any, n: int, what: str) -> np.ndarray:

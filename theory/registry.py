@@ -20,6 +20,7 @@ from hypothesis.strategies import SearchStrategy
 __all__ = [
     "Theorem",
     "TheoremViolation",
+    "ImplementationRaised",
     "register",
     "theorem",
     "get",
@@ -30,6 +31,20 @@ __all__ = [
 
 class TheoremViolation(AssertionError):
     """The statement of a theorem is false for the implementation under test."""
+
+
+class ImplementationRaised(TheoremViolation):
+    """A violation: the function under test raised where it runs out of process (the
+    grader's sandbox), so only the type's name and the message came back.
+
+    A violation like any other, except to a check that asks for a refusal
+    (:func:`theory._judging.refuses`), which reads ``error_type`` and ``error_message``.
+    """
+
+    def __init__(self, message: str, error_type: str, error_message: str) -> None:
+        super().__init__(message)
+        self.error_type = error_type
+        self.error_message = error_message
 
 
 Check = Callable[[dict[str, Any], Any], None]

@@ -36,7 +36,7 @@ import reference as ref
 from reference import TabularMDP
 from reference.envs import TabularEnv
 
-from ..registry import Theorem, TheoremViolation
+from ..registry import ImplementationRaised, Theorem, TheoremViolation
 from ..runner import example_source, run_theorem
 from .sandbox import (
     DEADLINE,
@@ -213,7 +213,12 @@ class _Proxy:
                     f"{name} is not implemented yet: it raised NotImplementedError",
                     False,
                 )
-            self._fail("", f"{name} raised {outcome.error} on this input: {call}")
+            self.failure_kind = ""
+            raise ImplementationRaised(
+                f"{name} raised {outcome.error} on this input: {call}",
+                outcome.error_type,
+                outcome.error,
+            )
         names = self._params[: len(args)] + list(kwargs)
         originals = list(args) + list(kwargs.values())
         afters = list(outcome.args_after) + [

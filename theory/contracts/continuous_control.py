@@ -1,0 +1,1 @@
+"""The input contract of reference/continuous_control.py (being written)."""

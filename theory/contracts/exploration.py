@@ -1,0 +1,1 @@
+"""The input contract of reference/exploration.py (being written)."""

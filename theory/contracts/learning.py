@@ -1,0 +1,1 @@
+"""The input contract of reference/learning.py (being written)."""

@@ -1,0 +1,1 @@
+"""The input contract of reference/mcts.py (being written)."""

@@ -1,0 +1,1 @@
+"""The input contract of reference/policy_gradient.py (being written)."""

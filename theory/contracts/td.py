@@ -1,0 +1,1 @@
+"""The input contract of reference/td.py (being written)."""
