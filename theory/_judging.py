@@ -21,6 +21,7 @@ __all__ = [
     "tolerance",
     "call",
     "refuses",
+    "accepts",
     "names",
     "fmt",
     "sup",
@@ -63,12 +64,14 @@ def refuses(
     name: str,
     *args: Any,
     what: str,
-    naming: Sequence[str] = (),
+    naming: Sequence[str | tuple[str, ...]] = (),
     **kwargs: Any,
 ) -> None:
     """``impl.name(*args, **kwargs)`` refuses ``what`` (an invalid input, in words): it raises
     ``ValueError`` whose message names every token of ``naming`` (see :func:`names`), the
     DESIGN contract "raises ValueError naming what is wrong and where"; else a violation.
+    A tuple in ``naming`` is one thing spelled several ways (an argument's name and its
+    symbol, ``("n_parent", "N(s)")``): naming any of them is naming it.
 
     Any other exception (a ``TypeError``, a ``NotImplementedError``, a violation from the
     grader's sandbox other than a ``ValueError``) propagates: it is not a refusal. In the
@@ -85,12 +88,28 @@ def refuses(
         message = str(exc)
     else:
         raise TheoremViolation(f"{name} accepted {what}; it must raise ValueError")
-    missing = [token for token in naming if not names(message, token)]
+    spellings = [(token,) if isinstance(token, str) else token for token in naming]
+    missing = [s for s in spellings if not any(names(message, t) for t in s)]
     if missing:
         raise TheoremViolation(
             f"{name} refused {what}, but its message does not name "
-            f"{', '.join(missing)}: {message!r}"
+            f"{', '.join(' or '.join(s) for s in missing)}: {message!r}"
         )
+
+
+def accepts(impl: Any, name: str, *args: Any, what: str, **kwargs: Any) -> Any:
+    """``impl.name(*args, **kwargs)`` on ``what``, a valid input at the edge of the valid
+    range (a bound that is allowed, the smallest count): what it returns, or a violation if it
+    refuses with a ``ValueError``."""
+    try:
+        return call(impl, name, *args, **kwargs)
+    except ImplementationRaised as raised:
+        if raised.error_type != "ValueError":
+            raise
+        message = raised.error_message
+    except ValueError as exc:
+        message = str(exc)
+    raise TheoremViolation(f"{name} refused {what}, which is valid: {message!r}")
 
 
 def vector(out: Any, n: int, what: str) -> np.ndarray:

@@ -57,8 +57,8 @@ of distributions, $\pi(a \mid s) \ge 0$ with $\sum_a \pi(a \mid s) = 1$ for ever
 (`q_from_v`) and $T^\pi V$ (`bellman_expectation_backup`) raise `ValueError`, and the
 message names the argument ($V$ or `policy`) and, when entries are bad, the first of them:
 of two non-finite values $V(i)$ and $V(j)$, $i < j$, it names `V[i]`; of two states
-whose actions are out of range, whose probabilities are negative or not finite, or whose
-row does not sum to 1, it names `policy[i]`.
+whose actions are out of range, whose probabilities are negative or not finite (even in
+a row that sums to 1), or whose row does not sum to 1, it names `policy[i]`.
 """,
     source=SOURCE,
     uses=("q_from_v", "bellman_expectation_backup"),
@@ -88,15 +88,25 @@ def check_bellman_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
         (np.zeros((S, A), dtype=np.int64), "an integer (S, A) policy"),
         (np.full((S, A + 1), 1.0 / (A + 1)), f"a policy of shape {(S, A + 1)}"),
         (np.full((S + 1, A), 1.0 / A), f"a policy of shape {(S + 1, A)}"),
+        (np.full((S, A - 1), 1.0 / (A - 1)), f"a policy of shape {(S, A - 1)}"),
+        (np.full((S - 1, A), 1.0 / A), f"a policy of shape {(S - 1, A)}"),
         (np.array(0), "a 0-d policy"),
         (np.full(ex["bad_ndim"], 0.5), f"a policy of shape {ex['bad_ndim']}"),
     ]:
         refuses(impl, backup, mdp, V, bad, what=what, naming=("policy",))
 
-    c = ex["column"]
+    c, d = ex["column"], (ex["column"] + 1) % A
     pi = ex["pi_sto"].copy()
+    if i > 0:  # a valid row with zeros before the bad ones
+        pi[0] = np.eye(A)[c]
     pi[[i, j], c] = ex["bad_probability"]
     what = f"a policy with pi({c}|{i}) = pi({c}|{j}) = {ex['bad_probability']}"
+    refuses(impl, backup, mdp, V, pi, what=what, naming=(f"policy[{i}]",))
+    # a negative probability in a row that still sums to 1
+    pi = ex["pi_sto"].copy()
+    pi[[i, j]] = 0.0
+    pi[[i, j], c], pi[[i, j], d] = -0.25, 1.25
+    what = f"a policy with pi({c}|{i}) = pi({c}|{j}) = -0.25, rows summing to 1"
     refuses(impl, backup, mdp, V, pi, what=what, naming=(f"policy[{i}]",))
     pi = ex["pi_sto"].copy()
     pi[[i, j], c] += ex["row_excess"]
