@@ -579,7 +579,11 @@ def test_each_row_is_judged_by_the_registry_theorems_that_use_it() -> None:
             for t in theory.all_theorems()
             if name in t.uses and all(u in GRADED for u in t.uses)
         ]
-        assert [t.id for t in row.theorems()] == expected
+        contracts = [t for t in expected if theory.registry.is_contract(theory.get(t))]
+        assert [t.id for t in row.theorems(contracts=True)] == expected
+        assert [t.id for t in row.theorems()] == [
+            t for t in expected if t not in contracts
+        ]
         assert row.checks()[-1] is row.agreement and row.agreement.id.endswith(
             "-matches-reference"
         )
@@ -766,3 +770,53 @@ def test_console_script_grades() -> None:
     )
     assert done.returncode == 0, done.stderr
     assert "FAIL  greedy_policy  0/2" in done.stdout and "integer array" in done.stdout
+
+
+# ---------------------------------------------------------------- input contracts
+#: q_from_v, once validating V as the contract asks (naming the first bad entry) and once not.
+Q_FROM_V = '''
+import numpy as np
+
+def q_from_v(mdp, V):
+    V = np.asarray(V, dtype=float)
+    {check}
+    return mdp.R + mdp.gamma * (mdp.dense_P() @ V)
+'''
+VALIDATES = """if V.shape != (mdp.n_states,):
+        raise ValueError(f"V has shape {V.shape}")
+    bad = np.flatnonzero(~np.isfinite(V))
+    if bad.size:
+        raise ValueError(f"V[{bad[0]}] is {V[bad[0]]}")"""
+
+
+def _contract_outcome(check: str, contracts: bool) -> list[Any]:
+    report = grade(
+        Q_FROM_V.replace("{check}", check),
+        examples=5,
+        contracts=contracts,
+        checks=["bellman-inputs-refused", "value-q-consistency"],
+    )
+    return [(o.check_id, o.passed) for o in report.outcomes]
+
+
+def test_the_input_contracts_are_graded_only_when_asked() -> None:
+    """By default an assignment's functions are judged by the algorithm's theorems alone;
+    with ``contracts=True`` the input contract joins, and a ValueError the submission raises
+    in the sandbox (the only way a refusal comes back from there) passes it, while a
+    function that computes with NaN and a one-too-short V fails it."""
+    lax = "pass"
+    assert _contract_outcome(lax, False) == [("value-q-consistency", True)]
+    assert _contract_outcome(lax, True) == [
+        ("value-q-consistency", True),
+        ("bellman-inputs-refused", False),
+    ]
+    assert _contract_outcome(VALIDATES, True) == [
+        ("value-q-consistency", True),
+        ("bellman-inputs-refused", True),
+    ]
+    assert "bellman-inputs-refused" not in [
+        t.id for t in GRADED["q_from_v"].theorems()
+    ]
+    assert "bellman-inputs-refused" in [
+        t.id for t in GRADED["q_from_v"].theorems(contracts=True)
+    ]

@@ -462,14 +462,10 @@ def mute(name: str) -> Callable[..., Any]:
     return refusing
 
 
-def is_contract(thm: theory.Theorem) -> bool:
-    return thm.check.__module__.startswith("theory.contracts.")
-
-
 def wrong_version(theorem_id: str, name: str) -> Callable[..., Any]:
     if (theorem_id, name) in WRONG_FOR:
         return WRONG_FOR[theorem_id, name]
-    if is_contract(theory.get(theorem_id)):
+    if theory.registry.is_contract(theory.get(theorem_id)):
         return lenient(name)
     return WRONG.get(name) or perturbed(name)
 
@@ -505,7 +501,7 @@ def test_check_catches_a_wrong_function(thm: theory.Theorem, name: str) -> None:
     assert "no generic perturbation" not in str(result.error), result.error
 
 
-CONTRACT_PAIRS = [(thm, name) for thm, name in PAIRS if is_contract(thm)]
+CONTRACT_PAIRS = [(thm, name) for thm, name in PAIRS if theory.registry.is_contract(thm)]
 
 
 @pytest.mark.parametrize(

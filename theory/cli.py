@@ -209,6 +209,7 @@ def _grade(args: argparse.Namespace) -> int:
             deadline=args.deadline,
             load_limit=args.load_limit,
             shrink=not args.no_shrink,
+            contracts=args.contracts,
         )
     except Exception as exc:  # noqa: BLE001 - a grader bug still ends in a results file
         reason = f"internal error in the grader: {type(exc).__name__}: {exc}"
@@ -315,6 +316,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="report each failed check's first failing example, unshrunk (faster; the counterexamples "
         "are larger)",
+    )
+    grade.add_argument(
+        "--contracts",
+        action="store_true",
+        help="also grade the input contracts (invalid input refused with a ValueError naming "
+        "the argument and its first bad entry)",
     )
     grade.add_argument(
         "--time-limit",

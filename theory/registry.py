@@ -26,6 +26,7 @@ __all__ = [
     "get",
     "all_theorems",
     "ids",
+    "is_contract",
 ]
 
 
@@ -117,3 +118,10 @@ def all_theorems() -> Iterator[Theorem]:
 
 def ids() -> list[str]:
     return list(_REGISTRY)
+
+
+def is_contract(thm: Theorem) -> bool:
+    """Whether ``thm`` is an input contract (:mod:`theory.contracts`): invalid input refused
+    with a ``ValueError`` naming what is wrong and where. ``rlref grade`` leaves these out
+    unless asked (``--contracts``); ``rlref check`` and the book run them all."""
+    return thm.check.__module__.startswith("theory.contracts.")

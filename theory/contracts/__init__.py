@@ -8,10 +8,11 @@ and asks through :func:`theory._judging.refuses` for a ``ValueError`` whose mess
 the offending argument and, where an array holds bad entries, the first of them (two are
 planted, so that naming the last or the second is told apart from naming the first).
 
-A refusal is the contract, so these checks are graded like the other theorems: in the
-grader's sandbox a student's ``ValueError`` comes back as
-:class:`theory.registry.ImplementationRaised` and counts as a refusal. What a check asks of
-a message is the name of the argument and the index of the first bad entry, never the
+``rlref check`` and the book run them like every theorem; ``rlref grade --contracts``
+grades a student's functions by them too (an assignment asks for the algorithm, so by
+default they are left out). In the grader's sandbox a student's ``ValueError`` comes back
+as :class:`theory.registry.ImplementationRaised` and counts as a refusal. What a check asks
+of a message is the name of the argument and the index of the first bad entry, never the
 reference's wording.
 """
 

@@ -263,25 +263,26 @@ def _error_args(
     id="td-errors-inputs-refused",
     title="The TD errors of action values refuse invalid rows, actions and distributions",
     statement=r"""
-The TD errors of action values read rows $q \in \mathbb{R}^{\dots \times A}$ (a last axis
-of $A \ge 1$ actions) and actions $a \in \{0, \dots, A - 1\}$, one integer per row: an
-integer for one row $q_{t-1} \in \mathbb{R}^A$, an integer array of shape $(B,)$ for $B$
-rows. Given anything else, the SARSA, Expected SARSA, Q-learning and Double Q-learning
-TD errors (`sarsa_td_error`, `expected_sarsa_td_error`, `q_learning_td_error`,
-`double_q_learning_td_error`) raise `ValueError` naming the argument: for one row, an
-action $-1$, $A$ or $A + 1$, a boolean or a float names `a_tm1` (and `a_t` in SARSA);
-for $B$ rows, actions with two entries in $\{-1, A, A + 1\}$, one action too many or
-too few, or one
-integer for all rows, names `a_tm1`; a 0-d `q_tm1`, or one with no actions (shape
-$(0,)$ or $(B, 0)$), names `q_tm1`. The single estimator $\max_a \hat Q(a)$
-(`max_estimate`) names `q_hat` for the same rows; the double estimator
-$\hat Q_2(\arg\max_a \hat Q_1(a))$ (`double_max_estimate`) names `q_selector` and
-`q_value` when their shapes differ by an action. The Expected SARSA target
-$r + \gamma \sum_a \pi(a \mid s') q(a)$ (`expected_sarsa_target`) names `probs_t` when
-$\pi$ has one action too many or too few (its entries summing to 1), an entry $\pi(a) < 0$ in a row summing to 1, or
-a row of nonnegative entries summing to $1.5$. The boundary is accepted: every action
-$0, \dots, A - 1$ of one row, a valid action per row of a batch, one row as a vector, and
-$q(a) = -\infty$ at an action of probability $\pi(a) = 0$, where the target stays finite.
+The TD errors of action values read rows $q \in \mathbb{R}^{\dots \times A}$ (a last
+axis of $A \ge 1$ actions) and actions $a \in \{0, \dots, A - 1\}$, one integer per row:
+an integer for one row $q_{t-1} \in \mathbb{R}^A$, an integer array of shape $(B,)$ for
+$B$ rows. Given anything else, the SARSA, Expected SARSA, Q-learning and Double
+Q-learning TD errors (`sarsa_td_error`, `expected_sarsa_td_error`,
+`q_learning_td_error`, `double_q_learning_td_error`) raise `ValueError` naming the
+argument: for one row, an action $-1$, $A$ or $A + 1$, a boolean or a float names
+`a_tm1` (and `a_t` in SARSA); for $B$ rows, actions with two entries in
+$\{-1, A, A + 1\}$, one action too many or too few, or one integer for all rows, names
+`a_tm1`; a 0-d
+`q_tm1`, or one with no actions (shape $(0,)$ or $(B, 0)$), names `q_tm1`. The single
+estimator $\max_a \hat Q(a)$ (`max_estimate`) names `q_hat` for the same rows; the
+double estimator $\hat Q_2(\arg\max_a \hat Q_1(a))$ (`double_max_estimate`) names
+`q_selector` and `q_value` when their shapes differ by an action. The Expected SARSA
+target $r + \gamma \sum_a \pi(a \mid s') q(a)$ (`expected_sarsa_target`) names `probs_t`
+when $\pi$ has one action too many or too few (its entries summing to 1), an entry
+$\pi(a) < 0$ in a row summing to 1, or a row of nonnegative entries summing to $1.5$.
+The boundary is accepted: every action $0, \dots, A - 1$ of one row, a valid action per
+row of a batch, one row as a vector, and $q(a) = -\infty$ at an action of probability
+$\pi(a) = 0$, where the target stays finite.
 """,
     source=SOURCE,
     uses=(

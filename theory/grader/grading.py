@@ -409,6 +409,7 @@ def grade(
     load_limit: float = LOAD_LIMIT,
     isolation_plan: Isolation | None = None,
     shrink: bool = True,
+    contracts: bool = False,
 ) -> GradeReport:
     """Grade the submission ``source`` (Python source text, or a :class:`Submission`).
 
@@ -424,7 +425,9 @@ def grade(
     after a timeout or a crash loads it again) and ``memory_mb`` MB of address space. The
     whole grading ends within about ``deadline`` seconds: the checks not reached by then
     fail, saying so. With ``shrink=False`` a failed check reports its first failing example
-    unshrunk (faster, for callers that only need to know what fails).
+    unshrunk (faster, for callers that only need to know what fails). With ``contracts``
+    the input contracts of :mod:`theory.contracts` that use a graded function judge it
+    too: a ``ValueError`` the submission raises there is a refusal, not a failure.
     """
     if isinstance(source, str):
         source = Submission(filename, "py", [source])
@@ -459,7 +462,7 @@ def grade(
         session = _Session(sandbox)
         for graded in chosen:
             kind = sandbox.defined.get(graded.name)
-            for thm in graded.checks():
+            for thm in graded.checks(contracts):
                 if wanted is not None and thm.id not in wanted:
                     continue
                 if sandbox.setup_error is not None:

@@ -28,7 +28,7 @@ from reference.envs import TabularEnv
 from .. import strategies as sts
 from .._judging import fmt, optimal_actions_violations, tolerance, value_scale
 from .._judging import sup as _sup
-from ..registry import Theorem, TheoremViolation, all_theorems
+from ..registry import Theorem, TheoremViolation, all_theorems, is_contract
 from .sandbox import Returned
 
 __all__ = [
@@ -1689,21 +1689,25 @@ class GradedFunction:
         fn: Callable[..., Any] = getattr(ref, self.name)
         return fn
 
-    def theorems(self) -> list[Theorem]:
+    def theorems(self, contracts: bool = False) -> list[Theorem]:
         """The registry's theorems that judge this function, in registry order.
 
         A theorem counts when it uses this function and every function it uses is graded:
         one that also judges, say, a discretization of a continuous state space belongs to
-        the assignment that grades that discretization, and joins once it has a row.
+        the assignment that grades that discretization, and joins once it has a row. The
+        input contracts (:func:`theory.registry.is_contract`) count only with ``contracts``:
+        an assignment asks for the algorithm, and validating its input is a separate demand.
         """
         return [
             t
             for t in all_theorems()
-            if self.name in t.uses and all(u in GRADED for u in t.uses)
+            if self.name in t.uses
+            and all(u in GRADED for u in t.uses)
+            and (contracts or not is_contract(t))
         ]
 
-    def checks(self) -> list[Theorem]:
-        return [*self.theorems(), self.agreement]
+    def checks(self, contracts: bool = False) -> list[Theorem]:
+        return [*self.theorems(contracts), self.agreement]
 
 
 def _row(
