@@ -774,14 +774,14 @@ def test_console_script_grades() -> None:
 
 # ---------------------------------------------------------------- input contracts
 #: q_from_v, once validating V as the contract asks (naming the first bad entry) and once not.
-Q_FROM_V = '''
+Q_FROM_V = """
 import numpy as np
 
 def q_from_v(mdp, V):
     V = np.asarray(V, dtype=float)
     {check}
     return mdp.R + mdp.gamma * (mdp.dense_P() @ V)
-'''
+"""
 VALIDATES = """if V.shape != (mdp.n_states,):
         raise ValueError(f"V has shape {V.shape}")
     bad = np.flatnonzero(~np.isfinite(V))
@@ -814,9 +814,7 @@ def test_the_input_contracts_are_graded_only_when_asked() -> None:
         ("value-q-consistency", True),
         ("bellman-inputs-refused", True),
     ]
-    assert "bellman-inputs-refused" not in [
-        t.id for t in GRADED["q_from_v"].theorems()
-    ]
+    assert "bellman-inputs-refused" not in [t.id for t in GRADED["q_from_v"].theorems()]
     assert "bellman-inputs-refused" in [
         t.id for t in GRADED["q_from_v"].theorems(contracts=True)
     ]

@@ -501,7 +501,9 @@ def test_check_catches_a_wrong_function(thm: theory.Theorem, name: str) -> None:
     assert "no generic perturbation" not in str(result.error), result.error
 
 
-CONTRACT_PAIRS = [(thm, name) for thm, name in PAIRS if theory.registry.is_contract(thm)]
+CONTRACT_PAIRS = [
+    (thm, name) for thm, name in PAIRS if theory.registry.is_contract(thm)
+]
 
 
 @pytest.mark.parametrize(

@@ -132,9 +132,7 @@ iteration) is valid.
 def check_partial_planning_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
     mdp, tol, m = ex["mdp"], ex["tol"], ex["m"]
     for name in ("modified_policy_iteration", "gauss_seidel_value_iteration"):
-        refuses(
-            impl, name, _with_gamma(mdp, 1.0), what="gamma = 1", naming=("gamma",)
-        )
+        refuses(impl, name, _with_gamma(mdp, 1.0), what="gamma = 1", naming=("gamma",))
         refuses(impl, name, mdp, tol=tol, what=f"tol = {tol!r}", naming=("tol",))
     refuses(
         impl, "modified_policy_iteration", mdp, m=m, what=f"m = {m!r}", naming=("m",)
