@@ -1,8 +1,9 @@
 """Contracts of reference/bellman.py and reference/planning.py that the theorems leave to tests.
 
-The registry's theorems feed valid inputs only (a graded function is never asked to raise),
-so ``make mutate`` found the input checks of these modules, their error messages and the
-aliasing of their results unjudged. DESIGN.md's contract: "Anything invalid (...) raises
+The registry's input contracts (:mod:`theory.contracts`) ask only that a refusal name the
+argument and its first bad entry, never the wording, and the other theorems feed valid
+inputs; so ``make mutate`` found the rest of these modules' input checks, their error
+messages and the aliasing of their results unjudged by the theorems. DESIGN.md's contract: "Anything invalid (...) raises
 ``ValueError`` naming what is wrong and where" and "Inputs are never modified". Each test
 below asserts the exact message (anchored, so that a wrong index or a wrong bound in it
 fails), with the offending entry not the first one and two offending entries, so that a

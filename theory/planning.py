@@ -17,8 +17,8 @@ way. The tie rules the reference documents (``greedy_policy``: the lowest action
 ``policy_iteration``: an action changes only when another is strictly better) are checked
 on the reference itself by ``tests/test_planning_contracts.py``, as are the undiscounted
 MDPs with improper policies, on which ``policy_evaluation`` must raise a clear
-``ValueError`` (a registry check cannot ask a graded function to raise: the grader reports
-any exception of a student's function as a failure).
+``ValueError``. The refusals of invalid input are theorems of their own, the input
+contracts of :mod:`theory.contracts`, which the grader applies only when asked.
 """
 
 from __future__ import annotations
