@@ -97,6 +97,15 @@ def test_nearest_vertex_refuses_a_box_of_subnormal_spacing() -> None:
             ref.nearest_vertex([[hi]], [0.0], [hi], k)
 
 
+def test_the_first_dimension_of_bad_spacing_is_named() -> None:
+    """Kills `[-1]` for `[0]` in _box's spacing check: dimension 1 has spacing 0 (2^-1074
+    over 2 intervals rounds to 0) and dimension 2 an infinite one (high - low overflows),
+    and the message names dimension 1."""
+    low, high = [0.0, 0.0, -1.7e308], [1.0, 2.0**-1074, 1.7e308]
+    with pytest.raises(ValueError, match="the grid spacing in dimension 1 is 0.0"):
+        ref.grid_points(low, high, 3)
+
+
 # ---------------------------------------------------------------------------- sparse assembly
 def _recorded_assemble(S: int, A: int, rows: list[int]) -> tuple:
     """Run _assemble on an (S, A) reward that takes no memory, with the sparse constructor
