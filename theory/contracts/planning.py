@@ -45,26 +45,19 @@ def _with_gamma(mdp: TabularMDP, gamma: float) -> TabularMDP:
 
 @theorem(
     id="planning-inputs-refused",
-    title="The planners refuse tolerances, caps, solvers and first policies that are not valid",
+    title="The planners refuse tolerances, caps and first policies that are not valid",
     statement=r"""
 A stopping tolerance is a number $\epsilon > 0$; an iteration cap a positive integer
-$K \ge 1$; `policy_evaluation`'s solver one of `"direct"`, `"gmres"`, `"bicgstab"`;
-`policy_iteration`'s first policy $\pi_0$ a deterministic policy, of shape $(S,)$. Given
+$K \ge 1$; `policy_iteration`'s first policy $\pi_0$ a deterministic policy, of shape $(S,)$. Given
 $\epsilon \le 0$ or NaN, `value_iteration` and `iterative_policy_evaluation` raise
 `ValueError` naming `tol`; given $K \in \{0, -1, 1.5, \text{True}\}$, `value_iteration`
-names `max_iterations`; given any other solver, `policy_evaluation` names `solver`; given
-$\pi_0$ of any other number of dimensions, `policy_iteration` names `policy0`. The edge of
-each range is valid: $K = 1$ is accepted where one step settles the answer (under
-$\gamma = 0$, one sweep of value iteration, or one evaluation of policy iteration started
-from the policy greedy for $R$).
+names `max_iterations`; given $\pi_0$ of any other number of dimensions,
+`policy_iteration` names `policy0`. The edge of each range is valid: $K = 1$ is
+accepted where one step settles the answer (under $\gamma = 0$, one sweep of value
+iteration, or one evaluation of policy iteration started from the policy greedy for $R$).
 """,
     source=SOURCE,
-    uses=(
-        "value_iteration",
-        "iterative_policy_evaluation",
-        "policy_evaluation",
-        "policy_iteration",
-    ),
+    uses=("value_iteration", "iterative_policy_evaluation", "policy_iteration"),
     strategy=_planning_inputs(),
     chapter="contracts",
 )
@@ -90,11 +83,6 @@ def check_planning_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
         impl, "policy_iteration", _with_gamma(mdp, 0.0), policy0=greedy,
         max_iterations=1, what="max_iterations = 1 from the optimal policy, gamma = 0",
     )  # fmt: skip
-    for solver in BAD_SOLVERS:
-        refuses(
-            impl, "policy_evaluation", mdp, policy, solver=solver,
-            what=f"solver = {solver!r}", naming=("solver",),
-        )  # fmt: skip
     policy0 = np.zeros(ex["policy0_shape"], dtype=np.int64)
     refuses(
         impl, "policy_iteration", mdp, policy0=policy0,
@@ -109,12 +97,13 @@ def _partial_inputs(draw: Any) -> dict[str, Any]:
         "mdp": mdp,
         "tol": draw(st.sampled_from(BAD_TOLERANCES)),
         "m": draw(st.sampled_from([-1, -3, 1.5, True])),
+        "policy": draw(sts.deterministic_policies(mdp)),
     }
 
 
 @theorem(
-    id="partial-planning-inputs-refused",
-    title="Modified policy iteration and Gauss-Seidel refuse gamma = 1 and bad parameters",
+    id="planner-options-inputs-refused",
+    title="The planners' options refuse what they cannot use",
     statement=r"""
 Modified policy iteration (`modified_policy_iteration`, $m$ evaluation backups per
 improvement) and Gauss-Seidel value iteration (`gauss_seidel_value_iteration`) stop by
@@ -122,14 +111,20 @@ Puterman's threshold $\epsilon (1 - \gamma) / (2 \gamma)$, which needs $\gamma <
 $\epsilon > 0$. Given $\gamma = 1$ they raise `ValueError` naming `gamma`; given
 $\epsilon \le 0$ or NaN, naming `tol`; and `modified_policy_iteration` given an $m$ that
 is not a nonnegative integer ($-1$, $1.5$, True) names `m`. The edge $m = 0$ (value
-iteration) is valid.
+iteration) is valid. And `policy_evaluation`'s linear solver is one of `"direct"`,
+`"gmres"`, `"bicgstab"`: given any other name it raises `ValueError` naming `solver`. (No
+assignment asks for these options, so this theorem judges the reference, not students.)
 """,
     source=SOURCE + "; Puterman (1994), sections 6.3 and 6.5",
-    uses=("modified_policy_iteration", "gauss_seidel_value_iteration"),
+    uses=(
+        "modified_policy_iteration",
+        "gauss_seidel_value_iteration",
+        "policy_evaluation",
+    ),
     strategy=_partial_inputs(),
     chapter="contracts",
 )
-def check_partial_planning_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
+def check_planner_options_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
     mdp, tol, m = ex["mdp"], ex["tol"], ex["m"]
     for name in ("modified_policy_iteration", "gauss_seidel_value_iteration"):
         refuses(impl, name, _with_gamma(mdp, 1.0), what="gamma = 1", naming=("gamma",))
@@ -138,3 +133,8 @@ def check_partial_planning_inputs_refused(ex: dict[str, Any], impl: Any) -> None
         impl, "modified_policy_iteration", mdp, m=m, what=f"m = {m!r}", naming=("m",)
     )
     accepts(impl, "modified_policy_iteration", mdp, m=0, what="m = 0")
+    for solver in BAD_SOLVERS:
+        refuses(
+            impl, "policy_evaluation", mdp, ex["policy"], solver=solver,
+            what=f"solver = {solver!r}", naming=("solver",),
+        )  # fmt: skip
