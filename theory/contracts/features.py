@@ -38,6 +38,20 @@ def _trajectory_inputs(draw: Any) -> dict[str, Any]:
     }
 
 
+def _bad_alphas(T: int, i: int, j: int, alpha: Any) -> list[tuple[Any, str]]:
+    """Step sizes to refuse, with what they are: a negative one, schedules one step too long
+    and too short, and a schedule with -0.5 at steps i < j."""
+    return [
+        (-0.5, "alpha = -0.5"),
+        (np.full(T + 1, 0.1), f"an alpha schedule of length {T + 1}"),
+        (np.full(T - 1, 0.1), f"an alpha schedule of length {T - 1}"),
+        (
+            np.where(np.isin(np.arange(T), (i, j)), -0.5, alpha),
+            f"alpha[{i}] = alpha[{j}] = -0.5",
+        ),
+    ]
+
+
 @theorem(
     id="linear-td-inputs-refused",
     title="Linear TD(0), TD(lambda) and gradient Monte Carlo refuse invalid trajectories",
@@ -94,15 +108,7 @@ def check_linear_td_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
         accepts(
             impl, fn, phi, r, edge, 0.1, *extra_args, what=f"discounts {edge.tolist()}"
         )
-        for bad_alpha, what in (
-            (-0.5, "alpha = -0.5"),
-            (np.full(T + 1, 0.1), f"an alpha schedule of length {T + 1}"),
-            (np.full(T - 1, 0.1), f"an alpha schedule of length {T - 1}"),
-            (
-                np.where(np.isin(np.arange(T), (i, j)), -0.5, alpha),
-                f"alpha[{i}] = alpha[{j}] = -0.5",
-            ),
-        ):
+        for bad_alpha, what in _bad_alphas(T, i, j, alpha):
             refuses(
                 impl,
                 fn,
@@ -130,15 +136,7 @@ def check_linear_td_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
     for n in (T + 1, T - 1):
         what = f"returns of length {n} for {T} states"
         refuses(impl, mc, F, np.zeros(n), 0.1, what=what, naming=("returns",))
-    for bad_alpha, what in (
-        (-0.5, "alpha = -0.5"),
-        (np.full(T + 1, 0.1), f"an alpha schedule of length {T + 1}"),
-        (np.full(T - 1, 0.1), f"an alpha schedule of length {T - 1}"),
-        (
-            np.where(np.isin(np.arange(T), (i, j)), -0.5, alpha),
-            f"alpha[{i}] = alpha[{j}] = -0.5",
-        ),
-    ):
+    for bad_alpha, what in _bad_alphas(T, i, j, alpha):
         refuses(impl, mc, F, r, bad_alpha, what=what, naming=("alpha",))
     accepts(impl, mc, F, r, 0.0, what="alpha = 0")
 
