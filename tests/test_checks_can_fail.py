@@ -332,11 +332,13 @@ evaluation_krylov_unscaled = edited(
     "V[idx] = _krylov_solve(solver, M, R_pi[idx], rtol)",
     "V[idx] = ITERATIVE_SOLVERS[solver](M, R_pi[idx], rtol=rtol, atol=0.0)[0]",
 )
-#: BUG: the caller's rtol dropped for a fixed 1e-6.
+#: BUG: the caller's rtol dropped for a fixed 1e-2. (A fixed 1e-6 is caught too, but late:
+#: on the small systems GMRES often reaches full precision in any case, and over seeds 0-7
+#: its first failing example was as late as the 299th of 300; at 1e-2 it was at most the 63rd.)
 evaluation_krylov_fixed_rtol = edited(
     ref.policy_evaluation,
     "V[idx] = _krylov_solve(solver, M, R_pi[idx], rtol)",
-    "V[idx] = _krylov_solve(solver, M, R_pi[idx], 1e-6)",
+    "V[idx] = _krylov_solve(solver, M, R_pi[idx], 1e-2)",
 )
 
 

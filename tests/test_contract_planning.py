@@ -3,12 +3,13 @@
 The registry's input contracts (:mod:`theory.contracts`) ask only that a refusal name the
 argument and its first bad entry, never the wording, and the other theorems feed valid
 inputs; so ``make mutate`` found the rest of these modules' input checks, their error
-messages and the aliasing of their results unjudged by the theorems. DESIGN.md's contract: "Anything invalid (...) raises
-``ValueError`` naming what is wrong and where" and "Inputs are never modified". Each test
-below asserts the exact message (anchored, so that a wrong index or a wrong bound in it
-fails), with the offending entry not the first one and two offending entries, so that a
-mutant naming ``[1]`` or ``[-1]`` instead of ``[0]`` is told apart; and the edge of the
-valid range is accepted. The docstrings name the surviving mutants each test kills.
+messages and the aliasing of their results unjudged by the theorems. DESIGN.md's
+contract: "Anything invalid (...) raises ``ValueError`` naming what is wrong and where"
+and "Inputs are never modified". Each test below asserts the exact message (anchored, so
+that a wrong index or a wrong bound in it fails), with the offending entry not the first
+one and two offending entries, so that a mutant naming ``[1]`` or ``[-1]`` instead of
+``[0]`` is told apart; and the edge of the valid range is accepted. The docstrings name
+the surviving mutants each test kills.
 """
 
 from __future__ import annotations

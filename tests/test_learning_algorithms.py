@@ -43,10 +43,14 @@ LOOP_THEOREMS = [
 
 
 def test_the_list_is_every_loop_theorem() -> None:
+    """Every theorem that runs a loop, but its input contract: the independent loops
+    validate nothing, and the contracts are judged by tests/test_registry_uses.py."""
     loops = set(ref.learning.__all__)
-    assert {t.id for t in theory.all_theorems() if set(t.uses) & loops} == set(
-        LOOP_THEOREMS
-    )
+    assert {
+        t.id
+        for t in theory.all_theorems()
+        if set(t.uses) & loops and not theory.registry.is_contract(t)
+    } == set(LOOP_THEOREMS)
 
 
 @pytest.mark.parametrize("theorem_id", LOOP_THEOREMS)
