@@ -567,37 +567,18 @@ def check_categorical_projection_inputs_refused(ex: dict[str, Any], impl: Any) -
             what=f"p_t with {n} columns for K = {K}",
             naming=("p_t",),
         )
+    batch = {"p_t": p, "r_t": r, "discount_t": disc}
     for n in _lengths(B):
-        refuses(
-            impl,
-            proj,
-            z,
-            _rows(p, n),
-            r,
-            disc,
-            what=f"p_t with {n} rows for B = {B}",
-            naming=("p_t",),
-        )
-        refuses(
-            impl,
-            proj,
-            z,
-            p,
-            _rows(r, n),
-            disc,
-            what=f"{n} rewards for B = {B}",
-            naming=("r_t",),
-        )
-        refuses(
-            impl,
-            proj,
-            z,
-            p,
-            r,
-            _rows(disc, n),
-            what=f"{n} discounts for B = {B}",
-            naming=("discount_t",),
-        )
+        for name in batch:  # one of the batch's arrays with n rows, for B
+            args = {**batch, name: _rows(batch[name], n)}
+            refuses(
+                impl,
+                proj,
+                z,
+                *args.values(),
+                what=f"{name} with {n} rows for B = {B}",
+                naming=(name,),
+            )
     c = ex["column"]
     negative = p.copy()
     negative[[i, j], c] -= 0.5 + negative[[i, j], c]
