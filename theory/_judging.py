@@ -59,6 +59,23 @@ def names(message: str, token: str) -> bool:
     return re.search(pattern, message) is not None
 
 
+def _value_error(
+    impl: Any, name: str, args: tuple[Any, ...], kwargs: dict[str, Any]
+) -> tuple[Any, str | None]:
+    """``impl.name(*args, **kwargs)``: what it returned and None, or None and the message of
+    the ``ValueError`` it raised, in process or in the grader's sandbox (where only the
+    type's name comes back, and the worker's `` (File ..., line N, in f)`` is cut off). Any
+    other exception propagates."""
+    try:
+        return call(impl, name, *args, **kwargs), None
+    except ImplementationRaised as raised:
+        if raised.error_type != "ValueError":
+            raise
+        return None, _WHERE.sub("", raised.error_message)
+    except ValueError as exc:
+        return None, str(exc)
+
+
 def refuses(
     impl: Any,
     name: str,
@@ -78,15 +95,8 @@ def refuses(
     grader's sandbox only the type's name comes back, so there a subclass of ``ValueError``
     does not count as one; in process it does.
     """
-    try:
-        call(impl, name, *args, **kwargs)
-    except ImplementationRaised as raised:
-        if raised.error_type != "ValueError":
-            raise
-        message = _WHERE.sub("", raised.error_message)
-    except ValueError as exc:
-        message = str(exc)
-    else:
+    _, message = _value_error(impl, name, args, kwargs)
+    if message is None:
         raise TheoremViolation(f"{name} accepted {what}; it must raise ValueError")
     spellings = [(token,) if isinstance(token, str) else token for token in naming]
     missing = [s for s in spellings if not any(names(message, t) for t in s)]
@@ -101,15 +111,10 @@ def accepts(impl: Any, name: str, *args: Any, what: str, **kwargs: Any) -> Any:
     """``impl.name(*args, **kwargs)`` on ``what``, a valid input at the edge of the valid
     range (a bound that is allowed, the smallest count): what it returns, or a violation if it
     refuses with a ``ValueError``."""
-    try:
-        return call(impl, name, *args, **kwargs)
-    except ImplementationRaised as raised:
-        if raised.error_type != "ValueError":
-            raise
-        message = raised.error_message
-    except ValueError as exc:
-        message = str(exc)
-    raise TheoremViolation(f"{name} refused {what}, which is valid: {message!r}")
+    returned, message = _value_error(impl, name, args, kwargs)
+    if message is not None:
+        raise TheoremViolation(f"{name} refused {what}, which is valid: {message!r}")
+    return returned
 
 
 def vector(out: Any, n: int, what: str) -> np.ndarray:

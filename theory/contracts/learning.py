@@ -14,7 +14,7 @@ from hypothesis.extra import numpy as hnp
 from reference.envs import TabularEnv
 
 from .. import strategies as sts
-from .._judging import call, refuses
+from .._judging import accepts, refuses
 from ..registry import TheoremViolation, theorem
 from ._common import two_places
 
@@ -24,14 +24,6 @@ SOURCE = (
     "Carlo, TD, SARSA, Q-learning and their n-step and lambda forms); Mnih et al. (2015), "
     "Algorithm 1; CS229 lecture notes (TD learning and Q-learning)"
 )
-
-
-def accepts(impl: Any, name: str, *args: Any, what: str, **kwargs: Any) -> Any:
-    """``impl.name(*args, **kwargs)`` on valid input: a ``ValueError`` is a violation."""
-    try:
-        return call(impl, name, *args, **kwargs)
-    except ValueError as exc:
-        raise TheoremViolation(f"{name} refused {what}, which is valid: {exc}") from exc
 
 
 class _Masked(gym.Wrapper):

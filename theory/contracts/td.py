@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from .._judging import call, refuses
+from .._judging import accepts, refuses
 from ..registry import TheoremViolation, theorem
 from ._common import two_places
 
@@ -21,14 +21,6 @@ SOURCE = (
 
 #: Entries no discount or trace parameter may hold: below 0, above 1, not finite.
 OUTSIDE_UNIT = (-0.5, 1.5, np.nan, np.inf, -np.inf)
-
-
-def accepts(impl: Any, name: str, *args: Any, what: str, **kwargs: Any) -> Any:
-    """``impl.name(*args, **kwargs)`` on valid input: a ``ValueError`` is a violation."""
-    try:
-        return call(impl, name, *args, **kwargs)
-    except ValueError as exc:
-        raise TheoremViolation(f"{name} refused {what}, which is valid: {exc}") from exc
 
 
 def _floats(shape: Any, scale: float = 10.0) -> st.SearchStrategy[np.ndarray]:

@@ -213,7 +213,6 @@ class _Proxy:
                     f"{name} is not implemented yet: it raised NotImplementedError",
                     False,
                 )
-            self.failure_kind = ""
             raise ImplementationRaised(
                 f"{name} raised {outcome.error} on this input: {call}",
                 outcome.error_type,
