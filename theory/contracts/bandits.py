@@ -13,7 +13,7 @@ from reference import EpsilonGreedy, GaussianBandit
 
 from .._judging import refuses
 from ..registry import theorem
-from ._common import two_places
+from ._common import planted, two_places
 
 SOURCE = (
     "DESIGN.md, the data model: anything invalid raises ValueError naming what is wrong "
@@ -219,12 +219,6 @@ def _estimate_inputs(draw: Any) -> dict[str, Any]:
     }
 
 
-def _planted(x: np.ndarray, where: tuple[int, int], value: float) -> np.ndarray:
-    out = np.asarray(x, dtype=float).copy()
-    out[list(where)] = value
-    return out
-
-
 @theorem(
     id="bandit-estimates-inputs-refused",
     title="The bandit estimates and posteriors refuse invalid counts, step sizes and priors",
@@ -256,16 +250,16 @@ def check_bandit_estimates_inputs_refused(ex: dict[str, Any], impl: Any) -> None
     bad_count = ex["not_positive"]
 
     sau = "sample_average_update"
-    for bad in (_planted(n, w, bad_count), _planted(n, w, 0.5)):
+    for bad in (planted(n, w, bad_count), planted(n, w, 0.5)):
         what = f"counts n = {bad.tolist()}"
         refuses(impl, sau, q, bad, r, what=what, naming=("n",))
     what = f"Q_n with two entries {ex['not_finite']}"
     refuses(
-        impl, sau, _planted(q, w, ex["not_finite"]), n, r, what=what, naming=("q_n",)
+        impl, sau, planted(q, w, ex["not_finite"]), n, r, what=what, naming=("q_n",)
     )
     what = f"R_n with two entries {ex['not_finite']}"
     refuses(
-        impl, sau, q, n, _planted(r, w, ex["not_finite"]), what=what, naming=("r_n",)
+        impl, sau, q, n, planted(r, w, ex["not_finite"]), what=what, naming=("r_n",)
     )
 
     csu = "constant_step_update"
@@ -275,21 +269,21 @@ def check_bandit_estimates_inputs_refused(ex: dict[str, Any], impl: Any) -> None
     impl.constant_step_update(q, r, 1.0)  # alpha = 1 is valid
     what = f"R_n with two entries {ex['not_finite']}"
     refuses(
-        impl, csu, q, _planted(r, w, ex["not_finite"]), 0.5, what=what, naming=("r_n",)
+        impl, csu, q, planted(r, w, ex["not_finite"]), 0.5, what=what, naming=("r_n",)
     )
 
     beta = "beta_posterior"
     ab, k, trials = ex["positive"], ex["successes"], ex["trials"]
     for bad_ab in (
-        _planted(ab, w, bad_count),
-        _planted(ab, w, -0.5),
-        _planted(ab, w, 0.0),
+        planted(ab, w, bad_count),
+        planted(ab, w, -0.5),
+        planted(ab, w, 0.0),
     ):
         what = f"a = {bad_ab.tolist()}"
         refuses(impl, beta, bad_ab, ab, k, trials, what=what, naming=("a",))
         what = f"b = {bad_ab.tolist()}"
         refuses(impl, beta, ab, bad_ab, k, trials, what=what, naming=("b",))
-    for bad_k in (_planted(k, w, -0.5), _planted(k, w, -2.0)):
+    for bad_k in (planted(k, w, -0.5), planted(k, w, -2.0)):
         what = f"successes {bad_k.tolist()} of trials {trials.tolist()}"
         refuses(impl, beta, ab, ab, bad_k, trials, what=what, naming=("successes",))
     bad_k = k.astype(float)
@@ -300,15 +294,15 @@ def check_bandit_estimates_inputs_refused(ex: dict[str, Any], impl: Any) -> None
     gauss = "gaussian_posterior"
     counts = n - 1
     for bad_v in (
-        _planted(ab, w, bad_count),
-        _planted(ab, w, -0.5),
-        _planted(ab, w, 0.0),
+        planted(ab, w, bad_count),
+        planted(ab, w, -0.5),
+        planted(ab, w, 0.0),
     ):
         what = f"var0 = {bad_v.tolist()}"
         refuses(impl, gauss, q, bad_v, ab, r, counts, what=what, naming=("var0",))
         what = f"noise_var = {bad_v.tolist()}"
         refuses(impl, gauss, q, ab, bad_v, r, counts, what=what, naming=("noise_var",))
-    for bad_c in (_planted(counts, w, -0.5), _planted(counts, w, -2.0)):
+    for bad_c in (planted(counts, w, -0.5), planted(counts, w, -2.0)):
         what = f"count = {bad_c.tolist()}"
         refuses(impl, gauss, q, ab, ab, r, bad_c, what=what, naming=("count",))
 

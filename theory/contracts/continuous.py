@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from .._judging import accepts, refuses
 from ..registry import theorem
-from ._common import two_places
+from ._common import seeded_rng, two_places
 
 NOTES = "CS229 lecture notes, Part XIII"
 DESIGN = (
@@ -17,10 +17,6 @@ DESIGN = (
     "and where; "
 )
 TINY = float(np.finfo(float).tiny)
-
-
-def _rng(draw: Any) -> np.random.Generator:
-    return np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
 
 
 def _stay(X: np.ndarray, a: int, m: int, rng: np.random.Generator) -> np.ndarray:
@@ -36,7 +32,7 @@ def _no_reward(X: np.ndarray, a: int) -> np.ndarray:
 @st.composite
 def _grid_inputs(draw: Any) -> dict[str, Any]:
     d = draw(st.integers(1, 3))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     low = rng.uniform(-2.0, 0.0, d)
     return {
         "low": low,
@@ -167,7 +163,7 @@ def _model_inputs(draw: Any) -> dict[str, Any]:
     d = draw(st.integers(1, 3))
     m = draw(st.integers(1, 2))
     n = draw(st.integers(d + m + 2, d + m + 6))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     trajectories = draw(st.integers(1, 3))
     lengths = [draw(st.integers(1, 4)) for _ in range(trajectories)]
     return {
@@ -261,7 +257,7 @@ def check_model_learning_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 def _lqr_inputs(draw: Any) -> dict[str, Any]:
     d = draw(st.integers(1, 3))
     m = draw(st.integers(1, 2))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     # dyadic numbers, so that R - gamma B M B is exactly 0 or -1/2
     b = draw(st.sampled_from([0.5, 1.0, 2.0]))
     g = draw(st.sampled_from([0.25, 0.5]))
@@ -364,7 +360,7 @@ def _fitted_inputs(draw: Any) -> dict[str, Any]:
     A = draw(st.integers(1, 3))
     k = draw(st.integers(1, 2))
     p = draw(st.integers(1, 3))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     return {
         "states": rng.uniform(-1.0, 1.0, (n, d)),
         "r_s": rng.uniform(-1.0, 1.0, n),
@@ -488,7 +484,7 @@ def _averager_inputs(draw: Any) -> dict[str, Any]:
     d = draw(st.integers(1, 3))
     A = draw(st.integers(1, 2))
     k = draw(st.integers(1, 2))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     W = rng.uniform(0.0, 1.0, (n, A, k, n))
     return {
         "x": rng.uniform(-1.0, 1.0, (n, d)),

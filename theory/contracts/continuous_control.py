@@ -12,6 +12,7 @@ from reference import TabularMDP
 from .. import strategies as sts
 from .._judging import accepts, refuses
 from ..registry import theorem
+from ._common import seeded_rng
 
 DESIGN = (
     "DESIGN.md, the data model: anything invalid raises ValueError naming what is wrong "
@@ -25,15 +26,11 @@ BAD_GAMMAS: tuple[Any, ...] = (0.0, -0.5, 1.5, True, "0.5")
 BAD_ALPHAS: tuple[Any, ...] = (-0.5, np.inf, True, "1.0")
 
 
-def _rng(draw: Any) -> np.random.Generator:
-    return np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
-
-
 # ---------------------------------------------------------------------------- Gaussians
 @st.composite
 def _gaussian_inputs(draw: Any) -> dict[str, Any]:
     k = draw(st.integers(2, 4))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     return {
         "x": rng.normal(size=k),
         "mean": rng.normal(size=k),
@@ -107,7 +104,7 @@ def check_gaussian_policy_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 def _lqr_inputs(draw: Any) -> dict[str, Any]:
     d = draw(st.integers(2, 3))
     m = draw(st.integers(1, 2))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     # ||A + B K||_inf <= 0.6 + 0.3 < 1: the closed loop is stable for every gamma <= 1
     return {
         "A": rng.uniform(-0.2, 0.2, (d, d)),
@@ -202,7 +199,7 @@ def check_linear_policy_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 def _soft_inputs(draw: Any) -> dict[str, Any]:
     mdp = draw(sts.mdps(max_states=4))
     k = draw(st.integers(1, 4))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     return {
         "mdp": mdp,
         "q": rng.uniform(-1.0, 1.0, k),

@@ -13,23 +13,17 @@ from hypothesis.extra import numpy as hnp
 from .. import strategies as sts
 from .._judging import call, fmt, refuses
 from ..registry import TheoremViolation, theorem
-from ._common import two_places
+from ._common import float_arrays, two_places
 
 SOURCE = (
     "DESIGN.md, the data model: anything invalid raises ValueError naming what is wrong "
     "and where; CS229 notes, deep-dive on DQN and its variants"
 )
 
-#: Finite entries of moderate size: the checks are about shapes and ranges, not values.
-_VALUES = st.floats(-10.0, 10.0, width=32)
 #: Discounts in [0, 1], the ends included often.
 _DISCOUNTS = st.one_of(st.sampled_from([0.0, 1.0]), st.floats(0.0, 1.0, width=32))
 #: Numbers that are not valid where a positive or unit-interval number is asked for.
 _NOT_NUMBERS: tuple[Any, ...] = (True, "0.5", None)
-
-
-def _arrays(shape: int | tuple[int, ...], elements: Any = _VALUES) -> Any:
-    return hnp.arrays(np.float64, shape, elements=elements)
 
 
 def _lengths(n: int) -> tuple[int, int]:
@@ -55,10 +49,10 @@ def _target_batches(draw: Any) -> dict[str, Any]:
     B = draw(st.integers(2, 6))
     A = draw(st.integers(1, 4))
     return {
-        "r": draw(_arrays(B)),
-        "discount": draw(_arrays(B, _DISCOUNTS)),
-        "q": draw(_arrays((B, A))),
-        "q_online": draw(_arrays((B, A))),
+        "r": draw(float_arrays(B)),
+        "discount": draw(float_arrays(B, elements=_DISCOUNTS)),
+        "q": draw(float_arrays((B, A))),
+        "q_online": draw(float_arrays((B, A))),
         "where": draw(two_places(B)),
         # the first and second bad discount: below 0 or above 1
         "bad": draw(
@@ -151,7 +145,7 @@ def check_dqn_targets_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 def _huber_inputs(draw: Any) -> dict[str, Any]:
     shape = draw(hnp.array_shapes(min_dims=1, max_dims=2, max_side=4))
     return {
-        "delta": draw(_arrays(shape)),
+        "delta": draw(float_arrays(shape)),
         "kappa": draw(st.floats(0.1, 5.0)),
         "bad_value": draw(st.sampled_from([np.nan, np.inf, -np.inf])),
     }
@@ -201,16 +195,16 @@ def _linear_steps(draw: Any) -> dict[str, Any]:
     d = draw(st.integers(2, 4))
     A = draw(st.integers(2, 4))
     B = draw(st.integers(2, 5))
-    w = draw(_arrays(B, st.floats(0.0, 2.0, width=32)))
+    w = draw(float_arrays(B, elements=st.floats(0.0, 2.0, width=32)))
     w[draw(st.integers(0, B - 1))] = 0.0
     return {
-        "theta": draw(_arrays((d, A))),
-        "theta_target": draw(_arrays((d, A))),
-        "phi_tm1": draw(_arrays((B, d))),
-        "phi_t": draw(_arrays((B, d))),
+        "theta": draw(float_arrays((d, A))),
+        "theta_target": draw(float_arrays((d, A))),
+        "phi_tm1": draw(float_arrays((B, d))),
+        "phi_t": draw(float_arrays((B, d))),
         "a_tm1": draw(hnp.arrays(np.int64, B, elements=st.integers(0, A - 1))),
-        "r": draw(_arrays(B)),
-        "discount": draw(_arrays(B, _DISCOUNTS)),
+        "r": draw(float_arrays(B)),
+        "discount": draw(float_arrays(B, elements=_DISCOUNTS)),
         "alpha": draw(st.floats(0.01, 1.0)),
         "weights": w,
         "where": draw(two_places(B)),
@@ -344,10 +338,10 @@ def _dueling_inputs(draw: Any) -> dict[str, Any]:
     A = draw(st.integers(1, 4))
     B = draw(st.integers(2, 4))
     return {
-        "v": draw(_arrays(shape)),
-        "adv": draw(_arrays((*shape, A))),
-        "v_batch": draw(_arrays(B)),
-        "adv_batch": draw(_arrays((B, A))),
+        "v": draw(float_arrays(shape)),
+        "adv": draw(float_arrays((*shape, A))),
+        "v_batch": draw(float_arrays(B)),
+        "adv_batch": draw(float_arrays((B, A))),
     }
 
 
@@ -414,8 +408,8 @@ def check_dueling_q_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 def _target_updates(draw: Any) -> dict[str, Any]:
     n = draw(st.integers(2, 5))
     return {
-        "target": draw(_arrays(n)),
-        "online": draw(_arrays(n)),
+        "target": draw(float_arrays(n)),
+        "online": draw(float_arrays(n)),
         "tau": draw(st.floats(0.0, 1.0)),
         "step": draw(st.integers(0, 50)),
         "period": draw(st.integers(1, 10)),
@@ -500,7 +494,7 @@ def check_target_updates_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 def _projections(draw: Any) -> dict[str, Any]:
     K = draw(st.integers(3, 7))
     B = draw(st.integers(2, 5))
-    weights = draw(_arrays((B, K), st.floats(0.0, 1.0, width=32)))
+    weights = draw(float_arrays((B, K), elements=st.floats(0.0, 1.0, width=32)))
     weights[
         np.arange(B), draw(hnp.arrays(np.int64, B, elements=st.integers(0, K - 1)))
     ] += 1.0
@@ -511,8 +505,8 @@ def _projections(draw: Any) -> dict[str, Any]:
         "shift": draw(st.sampled_from([-0.3, 0.3])),
         "interior": draw(st.integers(1, K - 2)),
         "p": weights / weights.sum(axis=1, keepdims=True),
-        "r": draw(_arrays(B)),
-        "discount": draw(_arrays(B, _DISCOUNTS)),
+        "r": draw(float_arrays(B)),
+        "discount": draw(float_arrays(B, elements=_DISCOUNTS)),
         "where": draw(two_places(B)),
         "column": draw(st.integers(0, K - 1)),
     }
@@ -626,10 +620,10 @@ def _distributional_inputs(draw: Any) -> dict[str, Any]:
     mdp = draw(sts.mdps(min_states=2, max_states=4, max_actions=2))
     S = mdp.n_states
     sizes = draw(st.lists(st.integers(1, 3), min_size=S, max_size=S))
-    atoms = [draw(_arrays(k)) for k in sizes]
+    atoms = [draw(float_arrays(k)) for k in sizes]
     probs = []
     for k in sizes:
-        w = draw(_arrays(k, st.floats(0.0, 1.0, width=32)))
+        w = draw(float_arrays(k, elements=st.floats(0.0, 1.0, width=32)))
         w[draw(st.integers(0, k - 1))] += 1.0
         probs.append(w / w.sum())
     return {
@@ -782,13 +776,13 @@ def _noisy_inputs(draw: Any) -> dict[str, Any]:
     n_out = draw(st.integers(2, 4))
     batch = draw(hnp.array_shapes(min_dims=0, max_dims=2, max_side=3))
     return {
-        "x": draw(_arrays((*batch, n_in))),
-        "mu_w": draw(_arrays((n_in, n_out))),
-        "sigma_w": draw(_arrays((n_in, n_out))),
-        "mu_b": draw(_arrays(n_out)),
-        "sigma_b": draw(_arrays(n_out)),
-        "eps_in": draw(_arrays(n_in)),
-        "eps_out": draw(_arrays(n_out)),
+        "x": draw(float_arrays((*batch, n_in))),
+        "mu_w": draw(float_arrays((n_in, n_out))),
+        "sigma_w": draw(float_arrays((n_in, n_out))),
+        "mu_b": draw(float_arrays(n_out)),
+        "sigma_b": draw(float_arrays(n_out)),
+        "eps_in": draw(float_arrays(n_in)),
+        "eps_out": draw(float_arrays(n_out)),
     }
 
 

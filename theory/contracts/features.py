@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from .._judging import accepts, refuses
 from ..registry import theorem
-from ._common import two_places
+from ._common import seeded_rng, two_places
 
 SB = "Sutton & Barto (2018)"
 SOURCE = (
@@ -18,16 +18,12 @@ SOURCE = (
 )
 
 
-def _rng(draw: Any) -> np.random.Generator:
-    return np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
-
-
 # ---------------------------------------------------------------------------- TD and MC
 @st.composite
 def _trajectory_inputs(draw: Any) -> dict[str, Any]:
     T = draw(st.integers(2, 6))
     p = draw(st.integers(1, 3))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     return {
         "phi": rng.uniform(-1.0, 1.0, (T + 1, p)),
         "r": rng.uniform(-1.0, 1.0, T),
@@ -147,7 +143,7 @@ def _feature_inputs(draw: Any) -> dict[str, Any]:
     d = draw(st.integers(2, 3))
     n = draw(st.integers(1, 4))
     m = draw(st.integers(1, 3))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     low = rng.uniform(-2.0, 0.0, d)
     return {
         "s": rng.uniform(-1.0, 1.0, (n, d)),
@@ -219,7 +215,7 @@ def check_feature_maps_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 def _batch_inputs(draw: Any) -> dict[str, Any]:
     n = draw(st.integers(2, 6))
     p = draw(st.integers(1, 3))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     return {
         "phi_t": rng.uniform(-1.0, 1.0, (n, p)),
         "r_t": rng.uniform(-1.0, 1.0, n),
@@ -288,7 +284,7 @@ def check_lstd_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 @st.composite
 def _chain_inputs(draw: Any) -> dict[str, Any]:
     S = draw(st.integers(2, 5))
-    rng = _rng(draw)
+    rng = seeded_rng(draw)
     P = rng.uniform(0.1, 1.0, (S, S))
     return {
         "P": P / P.sum(axis=1, keepdims=True),

@@ -14,7 +14,7 @@ from reference import TabularMDP
 from .. import strategies as sts
 from .._judging import accepts, refuses
 from ..registry import theorem
-from ._common import refuses_either, two_places
+from ._common import float_arrays, planted, refuses_either, two_places
 
 SOURCE = (
     "DESIGN.md, the data model: anything invalid raises ValueError naming what is wrong "
@@ -25,17 +25,6 @@ SOURCE = (
 BAD_UNITS = (-0.5, -1.5, 1.5, 2.5, float("nan"), True)
 #: Non-finite entries.
 NON_FINITE = (np.nan, np.inf, -np.inf)
-
-
-def _floats(shape: tuple[int, ...]) -> st.SearchStrategy[np.ndarray]:
-    return hnp.arrays(np.float64, shape, elements=st.floats(-5.0, 5.0, width=32))
-
-
-def _planted(x: np.ndarray, where: tuple[int, int], value: float) -> np.ndarray:
-    """A copy of the 1-d ``x`` with ``value`` at both places of ``where``."""
-    y = np.array(x, dtype=float)
-    y[list(where)] = value
-    return y
 
 
 def _flag_corruptions(T: int, where: tuple[int, int]) -> list[tuple[Any, str]]:
@@ -66,7 +55,7 @@ def _zero_one(T: int, where: tuple[int, int]) -> np.ndarray:
 def _softmax_inputs(draw: Any) -> dict[str, Any]:
     S, A = draw(st.integers(1, 5)), draw(st.integers(1, 4))
     return {
-        "theta": draw(_floats((S, A))),
+        "theta": draw(float_arrays((S, A), 5.0)),
         "bad_value": draw(st.sampled_from(NON_FINITE)),
         "s_past": draw(st.integers(S, S + 2)),
         "a_past": draw(st.integers(A, A + 2)),
@@ -126,12 +115,12 @@ def _return_inputs(draw: Any) -> dict[str, Any]:
     T = draw(st.integers(2, 8))
     N, d = draw(st.integers(2, 6)), draw(st.integers(1, 4))
     return {
-        "rewards": draw(_floats((T,))),
+        "rewards": draw(float_arrays((T,), 5.0)),
         "log_probs": draw(hnp.arrays(np.float64, (T,), elements=st.floats(-5.0, 0.0))),
         "ends": draw(hnp.arrays(np.bool_, (T,))),
         "where": draw(two_places(T)),
-        "scores": draw(_floats((N, d))),
-        "returns_n": draw(_floats((N,))),
+        "scores": draw(float_arrays((N, d), 5.0)),
+        "returns_n": draw(float_arrays((N,), 5.0)),
         "weights": draw(hnp.arrays(np.float64, (N,), elements=st.floats(0.25, 1.0))),
         "where_n": draw(two_places(N)),
         "bad_value": draw(st.sampled_from(NON_FINITE)),
@@ -166,7 +155,7 @@ def check_reinforce_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
     T = r.size
     rtg = "reward_to_go"
     what = f"rewards with r[{i}] = r[{j}] = {ex['bad_value']}"
-    bad_r = _planted(r, (i, j), ex["bad_value"])
+    bad_r = planted(r, (i, j), ex["bad_value"])
     refuses(impl, rtg, bad_r, 0.9, ends, what=what, naming=("rewards",))
     for gamma in BAD_UNITS:
         refuses(impl, rtg, r, gamma, ends, what=f"gamma = {gamma!r}", naming=("gamma",))
@@ -184,7 +173,7 @@ def check_reinforce_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
         refuses(impl, loss, lp, G, np.zeros(n), what=what, naming=("baseline",))
     what = "no log-probabilities"
     refuses(impl, loss, np.zeros(0), np.zeros(0), what=what, naming=("log_probs",))
-    bad_lp = _planted(lp, (i, j), ex["bad_value"])
+    bad_lp = planted(lp, (i, j), ex["bad_value"])
     refuses(
         impl,
         loss,
@@ -208,13 +197,13 @@ def check_reinforce_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
         refuses(impl, base, g, np.zeros(n), what=what, naming=("returns",))
         what = f"{n} weights for {N} scores"
         refuses(impl, base, g, R, np.full(n, 0.5), what=what, naming=("weights",))
-    negative = _planted(w, (k, m), -0.5)
+    negative = planted(w, (k, m), -0.5)
     what = f"weights {negative.tolist()}"
     refuses(impl, base, g, R, negative, what=what, naming=("weights",))
     what = "all-zero weights"
     refuses(impl, base, g, R, np.zeros(N), what=what, naming=("weights",))
     accepts(impl, base, g[:, 0], R, what=f"scores of shape ({N},)")
-    zero = _planted(w, (k, k), 0.0)
+    zero = planted(w, (k, k), 0.0)
     accepts(impl, base, g, R, zero, what=f"weights {zero.tolist()}")
 
 
@@ -223,9 +212,9 @@ def check_reinforce_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 def _gae_inputs(draw: Any) -> dict[str, Any]:
     T = draw(st.integers(2, 8))
     return {
-        "rewards": draw(_floats((T,))),
-        "values": draw(_floats((T,))),
-        "next_values": draw(_floats((T,))),
+        "rewards": draw(float_arrays((T,), 5.0)),
+        "values": draw(float_arrays((T,), 5.0)),
+        "next_values": draw(float_arrays((T,), 5.0)),
         "ends": draw(hnp.arrays(np.bool_, (T,))),
         "where": draw(two_places(T)),
     }
@@ -331,10 +320,10 @@ def _ppo_inputs(draw: Any) -> dict[str, Any]:
     N, A = draw(st.integers(2, 4)), draw(st.integers(2, 4))
     return {
         "ratio": draw(hnp.arrays(np.float64, (T,), elements=st.floats(0.0, 3.0))),
-        "advantages": draw(_floats((T,))),
+        "advantages": draw(float_arrays((T,), 5.0)),
         "where": draw(two_places(T)),
-        "p": draw(_floats((N, A))),
-        "q": draw(_floats((N, A))),
+        "p": draw(float_arrays((N, A), 5.0)),
+        "q": draw(float_arrays((N, A), 5.0)),
         "bad_value": draw(st.sampled_from(NON_FINITE)),
     }
 
@@ -370,7 +359,7 @@ def check_ppo_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
         refuses(impl, ppo, r, other, what=what, naming=("ratio", "advantages"))
     for bad in (-0.5, ex["bad_value"]):
         what = f"ratios with r[{i}] = r[{j}] = {bad}"
-        refuses(impl, ppo, _planted(r, (i, j), bad), adv, what=what, naming=("ratio",))
+        refuses(impl, ppo, planted(r, (i, j), bad), adv, what=what, naming=("ratio",))
     for eps in (-0.5, 1.0, 1.5, 2.5, float("nan"), True, False):
         refuses(impl, ppo, r, adv, eps, what=f"epsilon = {eps!r}", naming=("epsilon",))
     accepts(impl, ppo, r, adv, 0.0, what="epsilon = 0")
@@ -406,7 +395,7 @@ def _tabular_inputs(draw: Any) -> dict[str, Any]:
     return {
         "mdp": mdp,
         "pi": draw(sts.stochastic_policies(mdp)),
-        "theta": draw(_floats((S, A))),
+        "theta": draw(float_arrays((S, A), 5.0)),
         "rho0": u / u.sum(),
         "where": draw(two_places(S)),
     }
@@ -429,7 +418,7 @@ def _bad_starts(rho0: np.ndarray, where: tuple[int, int]) -> list[Any]:
         (negative, f"rho0 = {negative.tolist()}"),
         (rho0 * 0.5, "a start distribution summing to 0.5"),
         (rho0 * 2.0, "a start distribution summing to 2"),
-        (_planted(rho0, where, np.nan), "a start distribution with NaN entries"),
+        (planted(rho0, where, np.nan), "a start distribution with NaN entries"),
     ]
 
 
@@ -478,10 +467,10 @@ def check_visitation_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 @st.composite
 def _cg_inputs(draw: Any) -> dict[str, Any]:
     n = draw(st.integers(1, 5))
-    M = draw(_floats((n, n)))
+    M = draw(float_arrays((n, n), 5.0))
     return {
         "F": M @ M.T + np.eye(n),
-        "g": draw(_floats((n,))),
+        "g": draw(float_arrays((n,), 5.0)),
         "magnitude": draw(hnp.arrays(np.float64, (n,), elements=st.floats(0.1, 5.0))),
         "bad_value": draw(st.sampled_from(NON_FINITE)),
     }

@@ -11,6 +11,7 @@ from hypothesis.extra import numpy as hnp
 
 from .._judging import call, refuses
 from ..registry import theorem
+from ._common import float_arrays
 
 SOURCE = (
     "DESIGN.md, the data model: anything invalid raises ValueError naming what is wrong "
@@ -18,13 +19,8 @@ SOURCE = (
 )
 SCHAUL = "Schaul et al. (2016), Prioritized experience replay"
 
-_VALUES = st.floats(-10.0, 10.0, width=32)
 #: Numbers that are not valid where a number in [0, 1] is asked for.
 _NOT_UNIT: tuple[Any, ...] = (-0.5, 1.5, np.nan, True, "0.5", None)
-
-
-def _arrays(shape: int | tuple[int, ...], elements: Any = _VALUES) -> Any:
-    return hnp.arrays(np.float64, shape, elements=elements)
 
 
 def _resized(x: np.ndarray, n: int) -> np.ndarray:
@@ -40,10 +36,10 @@ def _streams(draw: Any) -> dict[str, Any]:
     T = draw(st.integers(2, 7))
     A = draw(st.integers(1, 3))
     return {
-        "r": draw(_arrays(T)),
+        "r": draw(float_arrays(T)),
         "terminated": draw(hnp.arrays(np.bool_, T)),
         "truncated": draw(hnp.arrays(np.bool_, T)),
-        "q_next": draw(_arrays((T, A))),
+        "q_next": draw(float_arrays((T, A))),
         "gamma": draw(st.floats(0.0, 1.0)),
         "n": draw(st.integers(1, 4)),
     }
@@ -140,8 +136,8 @@ def check_n_step_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 @st.composite
 def _priorities(draw: Any) -> dict[str, Any]:
     N = draw(st.integers(2, 6))
-    p = draw(_arrays(N, st.floats(1e-3, 100.0)))
-    w = draw(_arrays(N, st.floats(0.01, 1.0)))
+    p = draw(float_arrays(N, elements=st.floats(1e-3, 100.0)))
+    w = draw(float_arrays(N, elements=st.floats(0.01, 1.0)))
     i = draw(st.integers(0, N - 2))
     return {
         "priorities": p,
@@ -225,7 +221,7 @@ def _trees(draw: Any) -> dict[str, Any]:
     capacity = draw(st.integers(2, 9))
     return {
         "capacity": capacity,
-        "priorities": draw(_arrays(capacity, st.floats(0.0, 10.0))),
+        "priorities": draw(float_arrays(capacity, elements=st.floats(0.0, 10.0))),
         "index": draw(st.integers(0, capacity - 1)),
         "seed": draw(st.integers(0, 2**32 - 1)),
     }

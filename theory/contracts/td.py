@@ -10,7 +10,7 @@ from hypothesis.extra import numpy as hnp
 
 from .._judging import accepts, refuses
 from ..registry import TheoremViolation, theorem
-from ._common import two_places
+from ._common import float_arrays, two_places
 
 SOURCE = (
     "DESIGN.md, the data model: anything invalid raises ValueError naming what is wrong "
@@ -23,16 +23,12 @@ SOURCE = (
 OUTSIDE_UNIT = (-0.5, 1.5, np.nan, np.inf, -np.inf)
 
 
-def _floats(shape: Any, scale: float = 10.0) -> st.SearchStrategy[np.ndarray]:
-    return hnp.arrays(np.float64, shape, elements=st.floats(-scale, scale, width=32))
-
-
 # ---------------------------------------------------------------- returns and targets
 @st.composite
 def _trajectories(draw: Any) -> dict[str, Any]:
     T = draw(st.integers(3, 7))
     return {
-        "r": draw(_floats((T,))),
+        "r": draw(float_arrays((T,))),
         "d": draw(
             hnp.arrays(
                 np.float64,
@@ -40,7 +36,7 @@ def _trajectories(draw: Any) -> dict[str, Any]:
                 elements=st.sampled_from([0.0, 1.0]) | st.floats(0.0, 1.0, width=32),
             )
         ),
-        "v": draw(_floats((T,))),
+        "v": draw(float_arrays((T,))),
         "where": draw(two_places(T)),
         "n": draw(st.integers(1, T + 1)),
         "lam": draw(st.floats(0.0, 1.0, width=32)),
@@ -217,13 +213,13 @@ def check_td_returns_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
 def _action_values(draw: Any) -> dict[str, Any]:
     A = draw(st.integers(2, 4))
     B = draw(st.integers(2, 4))
-    logits = draw(_floats((A,), 3.0))
+    logits = draw(float_arrays((A,), 3.0))
     probs = np.exp(logits) / np.exp(logits).sum()
     return {
-        "q0": draw(_floats((A,))),
-        "q1": draw(_floats((A,))),
-        "Q0": draw(_floats((B, A))),
-        "Q1": draw(_floats((B, A))),
+        "q0": draw(float_arrays((A,))),
+        "q1": draw(float_arrays((A,))),
+        "Q0": draw(float_arrays((B, A))),
+        "Q1": draw(float_arrays((B, A))),
         "probs": probs,
         "actions": draw(hnp.arrays(np.int64, (B,), elements=st.integers(0, A - 1))),
         "r": draw(st.floats(-10.0, 10.0, width=32)),
