@@ -1,5 +1,5 @@
 """Pieces the contract theorems share: generated arrays and generators, where to plant bad
-entries, refusals named two ways."""
+entries."""
 
 from __future__ import annotations
 
@@ -8,8 +8,6 @@ from typing import Any
 import numpy as np
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-
-from .._judging import refuses
 
 
 def float_arrays(
@@ -40,16 +38,3 @@ def two_places(draw: Any, n: int) -> tuple[int, int]:
     i = draw(st.integers(0, n - 2))
     j = draw(st.integers(i + 1, n - 1))
     return i, j
-
-
-def refuses_either(
-    impl: Any,
-    name: str,
-    *args: Any,
-    what: str,
-    naming: tuple[str, str],
-    **kwargs: Any,
-) -> None:
-    """:func:`~theory._judging.refuses`, content with a message that names either token of
-    ``naming`` (two spellings of one thing: an argument's name and its symbol)."""
-    refuses(impl, name, *args, what=what, naming=(naming,), **kwargs)

@@ -12,7 +12,7 @@ from reference import TabularMDP
 
 from .._judging import accepts, refuses
 from ..registry import theorem
-from ._common import refuses_either, two_places
+from ._common import two_places
 
 SOURCE = (
     "DESIGN.md, the data model: anything invalid raises ValueError naming what is wrong "
@@ -270,7 +270,7 @@ def check_tree_game_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
     refuses(g, "to_play", [i], what="a list as a state", naming=("state",))
     for path in ((k,), (i, len(tree[i])), (i, 0, 0)):
         what = f"the path {path} off the tree"
-        refuses_either(g, "to_play", path, what=what, naming=("state", repr(path)))
+        refuses(g, "to_play", path, what=what, naming=(("state", repr(path)),))
     for action in (float(i), k, -1):
         what = f"the move {action!r} at the root"
         refuses(g, "next_state", (), action, what=what, naming=("action",))

@@ -12,7 +12,7 @@ from reference import TreeGame
 
 from .._judging import accepts, refuses
 from ..registry import theorem
-from ._common import refuses_either, two_places
+from ._common import two_places
 
 SOURCE = (
     "DESIGN.md, the data model: anything invalid raises ValueError naming what is wrong "
@@ -70,13 +70,11 @@ def check_mcts_scores_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
         (-1, 0, PARENT),
     ]:
         what = f"N(s) = {n_parent}, N(s, a) = {n_child}"
-        refuses_either(
-            impl, "ucb1_score", q, n_parent, n_child, what=what, naming=naming
-        )
+        refuses(impl, "ucb1_score", q, n_parent, n_child, what=what, naming=(naming,))
     for n_parent, n_child, naming in [(N, -1, CHILD), (N, -2, CHILD), (-1, 0, PARENT)]:
         what = f"N(s) = {n_parent}, N(s, a) = {n_child}"
-        refuses_either(
-            impl, "puct_score", q, prior, n_parent, n_child, what=what, naming=naming
+        refuses(
+            impl, "puct_score", q, prior, n_parent, n_child, what=what, naming=(naming,)
         )
     for bad in (-0.5, 1.5, float("nan")):
         what = f"the prior {bad}"

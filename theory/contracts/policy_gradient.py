@@ -14,7 +14,7 @@ from reference import TabularMDP
 from .. import strategies as sts
 from .._judging import accepts, refuses
 from ..registry import theorem
-from ._common import float_arrays, planted, refuses_either, two_places
+from ._common import float_arrays, planted, two_places
 
 SOURCE = (
     "DESIGN.md, the data model: anything invalid raises ValueError naming what is wrong "
@@ -303,9 +303,9 @@ def check_gae_inputs_refused(ex: dict[str, Any], impl: Any) -> None:
     t_bad, e_bad = term.copy(), ends.copy()
     t_bad[[i, j]], e_bad[[i, j]] = True, False
     what = f"steps {i} and {j} terminated, episode_end {e_bad.tolist()}"
-    refuses_either(
+    refuses(
         impl, "gae", r, v, nv, t_bad, e_bad, 0.9, 0.9, what=what,
-        naming=(f"episode_end[{i}]", f"terminated[{i}]"),
+        naming=((f"episode_end[{i}]", f"terminated[{i}]"),),
     )  # fmt: skip
     t_ok = _zero_one(T, (i, j))
     e_ok = np.maximum(t_ok, ends.astype(np.int64))
@@ -520,8 +520,8 @@ def check_conjugate_gradient_inputs_refused(ex: dict[str, Any], impl: Any) -> No
     for sign in (1.0, -1.0):
         vec = sign * ex["magnitude"]
         what = f"F = -(M M^T + I), negative definite, and g = {vec.tolist()}"
-        refuses_either(
+        refuses(
             impl, cg, negative_fvp, vec, 0.01, what=what,
-            naming=("fisher_vector_product", "F"),
+            naming=(("fisher_vector_product", "F"),),
         )  # fmt: skip
     accepts(impl, cg, fvp, np.zeros(n), 0.01, what="g = 0")
