@@ -7,6 +7,7 @@ xor rule for Nim, backward induction for a deterministic MDP, and published game
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -72,6 +73,85 @@ def test_rules_refuse_bad_input() -> None:
     P = np.full((2, 1, 2), 0.5)
     with pytest.raises(ValueError, match="deterministic MDP"):
         MDPGame(TabularMDP(P, np.zeros((2, 1)), 0.9), 0, 3)
+
+
+def test_refusals_name_the_valid_range() -> None:
+    # the messages state the range a value must lie in: players 0..n-1, states 0..S-1
+    with pytest.raises(ValueError, match=r"player must be an int in 0\.\.1, got 2$"):
+        TicTacToe().outcome((1, 1, 1, 2, 2, 0, 0, 0, 0), 2)
+    with pytest.raises(ValueError, match=r"player must be an int in 0\.\.0, got 1$"):
+        TreeGame([1.0], n_players=1).outcome((0,), 1)
+    mdp = TabularMDP(np.ones((3, 1, 1)) * np.eye(3)[:, None, :], np.zeros((3, 1)), 0.9)
+    with pytest.raises(ValueError, match=r"start must be in 0\.\.2, got 3$"):
+        MDPGame(mdp, 3, 2)
+
+
+def test_a_one_hot_entry_must_be_exactly_one() -> None:
+    # P[1, 0] = (0, 1 + 5e-9) passes the MDP's row-sum tolerance (1e-8) but is not one-hot
+    P = np.zeros((2, 1, 2))
+    P[0, 0, 0] = 1.0
+    P[1, 0, 1] = 1.0 + 5e-9
+    with pytest.raises(ValueError, match=r"P\[1, 0\] is not one-hot"):
+        MDPGame(TabularMDP(P, np.zeros((2, 1)), 0.9), 0, 3)
+
+
+def test_games_are_frozen_and_fix_their_number_of_players() -> None:
+    P = np.ones((1, 1, 1))
+    games = [
+        (TicTacToe(), 2),
+        (ConnectFour(), 2),
+        (Nim((1, 2)), 2),
+        (TreeGame([[1, 0], [0.5]]), 2),
+        (MDPGame(TabularMDP(P, np.zeros((1, 1)), 0.9), 0, 2), 1),
+    ]
+    for game, n in games:
+        assert game.n_players == n, type(game).__name__
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            game.n_players = 3  # type: ignore[misc]
+    # a board game, Nim and an MDP game have no n_players argument: it is the game's
+    for make in (
+        lambda: TicTacToe(n_players=3),  # type: ignore[call-arg]
+        lambda: ConnectFour(n_players=1),  # type: ignore[call-arg]
+        lambda: Nim((1,), n_players=3),  # type: ignore[call-arg]
+        lambda: MDPGame(TabularMDP(P, np.zeros((1, 1)), 0.9), 0, 2, n_players=2),  # type: ignore[call-arg]
+    ):
+        with pytest.raises(TypeError, match="n_players"):
+            make()
+    # a frozen dataclass of hashable fields is a hashable value (a key of a table)
+    assert {Nim((1, 2)): 0}[Nim((1, 2))] == 0 and hash(TicTacToe()) == hash(TicTacToe())
+
+
+def test_a_one_in_a_row_board_is_won_by_its_first_stone() -> None:
+    g = TicTacToe(rows=1, cols=3, k=1)
+    assert g.winner((0, 0, 0)) is None and g.legal_actions((0, 0, 0)) == (0, 1, 2)
+    s = g.next_state(g.initial_state(), 1)
+    assert s == (0, 1, 0) and g.winner(s) == 0 and g.is_terminal(s)
+    assert g.outcome(s, 0) == 1.0 and g.outcome(s, 1) == -1.0
+    assert TicTacToe(rows=1, cols=1, k=1).winner((2,)) == 1
+
+
+def test_grundy_numbers_of_a_game_that_is_not_nim() -> None:
+    # g(leaf) = 0; g([0]) = mex{0} = 1; g([0, [0]]) = mex{0, 1} = 2;
+    # g([[0, [0]], 0]) = mex{2, 0} = 1 (Berlekamp, Conway and Guy 2001, chapter 2)
+    game = TreeGame([[0, [0]], 0])
+    table: dict = {}
+    assert ref.grundy(game, (), table) == 1
+    assert table == {(0, 0): 0, (0, 1, 0): 0, (0, 1): 1, (0,): 2, (1,): 0, (): 1}
+
+
+def test_optimal_actions_fill_the_table_they_are_given() -> None:
+    g = TicTacToe()
+    s = (1, 2, 0, 0, 1, 0, 0, 0, 0)  # X to move
+    best = ref.optimal_actions(g, s)
+    assert 8 in best  # three in a row at once
+    table: dict = {}
+    assert ref.optimal_actions(g, s, table) == best
+    # the children's searches were stored in the caller's table, for the next call
+    assert table
+    for a in g.legal_actions(s):
+        child = g.next_state(s, a)
+        assert table[child][0] == ref.negamax(g, child)
+    assert ref.optimal_actions(g, s, table) == best
 
 
 def test_connect_four_stones_fall_and_columns_fill() -> None:

@@ -499,6 +499,33 @@ def test_the_tests_selection_keeps_the_callers_and_the_signatures_test(
     assert "PASSED tests/test_f.py::test_f" in out and "test_g.py" not in out, out
 
 
+def test_a_test_added_after_the_record_runs_for_every_mutant(tmp_path: Path) -> None:
+    """A resumed session reuses its record: a test it does not know (added since) runs for
+    every mutant, and ``--mutate-unknown`` (the resumed baseline) runs only such tests."""
+    source = (
+        '"""m."""\n\n\ndef f(x):\n    return x + 1\n\n\ndef g(x):\n    return x * 2\n'
+    )
+    tests = {
+        "test_f.py": "from pkg.mod import f\n\n\ndef test_f():\n    assert f(1) == 2\n"
+    }
+    base, env, pristine = _selection_project(tmp_path, source, tests)
+    run = _runner(tmp_path, base, env)
+    assert "2 passed" in run("--mutate-record")
+    (tmp_path / "tests" / "test_new.py").write_text(
+        "from pkg.mod import g\n\n\ndef test_new():\n    assert g(2) == 4\n"
+    )
+    out = run(f"--mutate-pristine={pristine}", "--mutate-unknown", "-rA")
+    assert "PASSED tests/test_new.py::test_new" in out and "test_f.py" not in out, out
+    # a mutant of f: f's test (a caller) and the unknown test, which calls g only
+    (tmp_path / "pkg" / "mod.py").write_text(source.replace("x + 1", "x + 2 - 1"))
+    out = run(f"--mutate-pristine={pristine}", "-rA")
+    assert "PASSED tests/test_f.py::test_f" in out, out
+    assert "PASSED tests/test_new.py::test_new" in out, out
+    # with the new test deleted again, the resumed baseline has nothing to run, and passes
+    (tmp_path / "tests" / "test_new.py").unlink()
+    assert "SURVIVED" in run(f"--mutate-pristine={pristine}", "--mutate-unknown")
+
+
 def test_the_tests_selection_drops_callers_that_never_ran_the_changed_statement(
     tmp_path: Path,
 ) -> None:

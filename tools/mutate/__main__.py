@@ -115,6 +115,9 @@ SUITES = ("theorems", "tests")
 NOT_SAMPLED = "not sampled"
 #: The tests' outcome of a mutant the theorems killed, under ``--after-theorems``.
 KILLED_BY_THEOREMS = "killed by the theorems"
+#: The tests' outcome, under ``--after-theorems``, of a mutant the theorems left alive that
+#: ``tools/mutate/equivalent/`` lists: no test can kill it, so it is not run.
+EQUIVALENT_NOT_RUN = "listed as equivalent, not run"
 
 
 @dataclass
@@ -126,7 +129,9 @@ class Mutant:
     occurrence: int
     line: int
     function: str | None  # the innermost function, as cosmic-ray names it
-    outcome: str  # killed, survived, equivalent, filtered, not sampled, error, pending
+    # killed, survived, equivalent, filtered, not sampled, killed by the theorems,
+    # listed as equivalent (not run), error, pending
+    outcome: str
     original: str = ""
     mutated: str = ""
     # the test command's verdict line (which theorem or test killed it)
@@ -260,12 +265,22 @@ def run_session(
     args: argparse.Namespace,
     only: set[tuple[str, int]] | None = None,
     server: Path | None = None,
+    equivalent: set[tuple[str, int]] | frozenset[tuple[str, int]] = frozenset(),
 ) -> SessionResult:
     """Init, filter, sample and execute the cosmic-ray session of one module and suite.
 
     ``only``: run no mutant outside it (operator, occurrence), recording the others as
-    killed by the theorems (``--after-theorems``). ``server``: the fork server of ``tree``
-    that runs each mutant's command (the unmutated baseline runs as a process of its own)."""
+    killed by the theorems (``--after-theorems``), or, those in ``equivalent``, as listed
+    equivalent; on ``--resume`` this applies to the pending mutants, so a session begun
+    before new theorems runs only what they left alive. ``server``: the fork server of
+    ``tree`` that runs each mutant's command (the unmutated baseline runs as a process of
+    its own).
+
+    On ``--resume`` the tests suite reuses the record of its first baseline (which tests
+    call which functions, the lines they ran, their durations) when the module is the one
+    recorded: the traced baseline is the costliest run of a session (over an hour for
+    games.py). Only the tests the record does not know (added since) run as the baseline,
+    unmutated; they then run for every mutant (``tools.mutate.pytest_calls``)."""
     from cosmic_ray.config import load_config, serialize_config
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
@@ -298,10 +313,10 @@ def run_session(
     calls = args.out / suite / f"{stem}.calls.json"
     pristine = args.out / suite / f"{stem}.pristine.py"
     baseline = [*command, f"--reached={reached}"] if suite == "theorems" else command
+    plugin: list[str] = []
     if (
         args.select
     ):  # each mutant runs only the theorems, or tests, that call its function
-        shutil.copy2(tree / module, pristine)
         if suite == "theorems":
             baseline = [*baseline, f"--calls={calls}"]
             per_mutant = [*per_mutant, f"--calls={calls}", f"--pristine={pristine}"]
@@ -310,11 +325,34 @@ def run_session(
             plugin.append(f"--mutate-calls={calls}")
             baseline = [*baseline, *plugin, "--mutate-record"]
             per_mutant = [*per_mutant, *plugin, f"--mutate-pristine={pristine}"]
+    reuse = (
+        resume
+        and suite == "tests"
+        and args.select
+        and calls.is_file()
+        and pristine.is_file()
+        and pristine.read_bytes() == (tree / module).read_bytes()
+    )
+    if (
+        reuse
+    ):  # the record stands; the baseline is the tests it does not know, unmutated
+        baseline = [
+            *command,
+            *plugin,
+            f"--mutate-pristine={pristine}",
+            "--mutate-unknown",
+        ]
+    elif args.select:
+        shutil.copy2(tree / module, pristine)
     start = time.perf_counter()
     done = subprocess.run(
         baseline, cwd=tree, env=env, capture_output=True, text=True, check=False
     )
     result.baseline_seconds = time.perf_counter() - start
+    if reuse:  # the first baseline's time, for the limit per mutant
+        result.baseline_seconds += sum(
+            json.loads(calls.with_suffix(".durations.json").read_text()).values()
+        )
     if done.returncode != 0:
         result.note = f"the unmutated baseline fails, so its mutants say nothing:\n{done.stdout[-2000:]}"
         return result
@@ -354,20 +392,27 @@ def run_session(
                         output=NOT_SAMPLED, worker_outcome=WorkerOutcome.SKIPPED
                     ),
                 )
-            if only is not None:
-                done_by_theorems = [
-                    job for key, job in pending if key in chosen and key not in only
-                ]
-                if done_by_theorems:
-                    db.set_multiple_results(
-                        done_by_theorems,
-                        WorkResult(
-                            output=KILLED_BY_THEOREMS,
-                            worker_outcome=WorkerOutcome.SKIPPED,
-                        ),
-                    )
     if resume and args.recheck_survivors:
         recheck(session)
+    if only is not None:  # the pending mutants the theorems killed, or that are listed
+        with use_db(str(session), WorkDB.Mode.open) as db:
+            pending = [
+                ((m.operator_name, m.occurrence), item.job_id)
+                for item in db.pending_work_items
+                for m in item.mutations
+            ]
+            for label, jobs in (
+                (
+                    KILLED_BY_THEOREMS,
+                    [j for k, j in pending if k not in only and k not in equivalent],
+                ),
+                (EQUIVALENT_NOT_RUN, [j for k, j in pending if k in equivalent]),
+            ):
+                if jobs:
+                    db.set_multiple_results(
+                        jobs,
+                        WorkResult(output=label, worker_outcome=WorkerOutcome.SKIPPED),
+                    )
     with use_db(str(session), WorkDB.Mode.open) as db:
         todo = len(db.pending_work_items)
     print(
@@ -479,7 +524,8 @@ def collect(session: Path, tree: Path) -> list[Mutant]:
             elif res.worker_outcome == WorkerOutcome.SKIPPED:
                 mutant.outcome = (
                     res.output
-                    if res.output in (NOT_SAMPLED, KILLED_BY_THEOREMS)
+                    if res.output
+                    in (NOT_SAMPLED, KILLED_BY_THEOREMS, EQUIVALENT_NOT_RUN)
                     else "filtered"
                 )
             elif (
@@ -598,9 +644,10 @@ def report(
         for r in rows:
             rate = f"{100 * r.kill_rate:.0f}%" if r.kill_rate is not None else "-"
             per = f"{r.seconds / r.ran:.1f}" if r.ran else "-"
+            listed = r.count("equivalent", EQUIVALENT_NOT_RUN)
             lines.append(
                 f"| {r.module} | {len(r.mutants)} | {r.count('filtered')} | {r.count(NOT_SAMPLED)} | {r.ran} "
-                f"| {r.count('killed')} | {r.count('survived')} | {r.count('equivalent')} | {rate} | {per} |"
+                f"| {r.count('killed')} | {r.count('survived')} | {listed} | {rate} | {per} |"
             )
         killed = sum(r.count("killed") for r in rows)
         judged = killed + sum(r.count("survived") for r in rows)
@@ -733,11 +780,19 @@ def run_module(
     env = environment(tree)
     results = []
     survivors: set[tuple[str, int]] | None = None
+    listed: set[tuple[str, int]] = set()
     for suite in args.suites:
         only = survivors if suite == "tests" and args.after_theorems else None
-        result = run_session(suite, module, tree, env, args, only, server)
+        result = run_session(suite, module, tree, env, args, only, server, listed)
         results.append(result)
         if suite == "theorems" and not result.note:
+            # survivors listed as equivalent are not the tests' to kill: not run there
+            mark_equivalents([result], load_equivalents())
+            listed = {
+                (m.operator_name, m.occurrence)
+                for m in result.mutants
+                if m.outcome == "equivalent"
+            }
             survivors = {
                 (m.operator_name, m.occurrence)
                 for m in result.mutants

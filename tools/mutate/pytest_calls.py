@@ -13,9 +13,11 @@ With ``--mutate-pristine=FILE`` (each mutant's run) it reads them back and desel
 test that cannot see the mutant: one that did not call the function the changed lines are
 in, unless its file's import or some fixture of its file did (then the whole file runs).
 A change outside every function, or in one that the collection which imported the module
-called, runs every test. The signatures' test (``targets.API_TEST``) always runs. When
-no test is left, the run passes: the
-mutant survives, since nothing that judges the module runs its code.
+called, runs every test. The signatures' test (``targets.API_TEST``) always runs. A test the
+record does not know (one added after the baseline that recorded it, when a session is
+resumed) always runs; ``--mutate-unknown`` runs only those, the resumed session's baseline.
+When no test is left, the run passes: the mutant survives, since nothing that judges the
+module runs its code.
 
 The record also keeps, per test, the lines of the module that the test ran (a trace
 function on the module's frames only; ``<calls>.lines.json``). A test that called the
@@ -68,6 +70,11 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     group.addoption("--mutate-calls", help="the calls file (written or read)")
     group.addoption("--mutate-record", action="store_true", help="write the calls file")
     group.addoption("--mutate-pristine", help="the unmutated module: select the tests")
+    group.addoption(
+        "--mutate-unknown",
+        action="store_true",
+        help="run only the tests the calls file does not know",
+    )
 
 
 def lines_path(calls: Path) -> Path:
@@ -166,8 +173,11 @@ class _Recorder:
 
 
 class _Selector:
-    def __init__(self, module: Path, calls: Path, pristine: Path) -> None:
+    def __init__(
+        self, module: Path, calls: Path, pristine: Path, unknown_only: bool = False
+    ) -> None:
         self.module = module
+        self.unknown_only = unknown_only
         self.calls = {k: set(v) for k, v in json.loads(calls.read_text()).items()}
         ran = lines_path(calls)
         self.lines: dict[str, set[int]] | None = (
@@ -185,6 +195,11 @@ class _Selector:
     def pytest_collection_modifyitems(
         self, config: pytest.Config, items: list[pytest.Item]
     ) -> None:
+        known = set(self.seconds) | {k for k in self.calls if "::" in k}
+        unknown = [i for i in items if i.nodeid not in known]
+        if self.unknown_only:
+            self._keep(config, items, unknown)
+            return
         before = self.pristine.read_text(encoding="utf-8")
         after = self.module.read_text(encoding="utf-8")
         everything = "<every test>"
@@ -220,9 +235,16 @@ class _Selector:
                 or any(a <= line <= b for line in ran.get(k, ()) for a, b in spans)
             }
         keep = [
-            i for i in items if i.nodeid in seeing or _file(i.nodeid) in whole_files
+            i
+            for i in items
+            if i.nodeid in seeing or _file(i.nodeid) in whole_files or i in unknown
         ]
         self._limit(config, keep)
+        self._keep(config, items, keep)
+
+    def _keep(
+        self, config: pytest.Config, items: list[pytest.Item], keep: list[pytest.Item]
+    ) -> None:
         dropped = [i for i in items if i not in keep]
         if dropped:
             config.hook.pytest_deselected(items=dropped)
@@ -260,7 +282,10 @@ def pytest_configure(config: pytest.Config) -> None:
         plugin = _Recorder(path, Path(calls))
     elif config.getoption("--mutate-pristine"):
         plugin = _Selector(
-            path, Path(calls), Path(config.getoption("--mutate-pristine"))
+            path,
+            Path(calls),
+            Path(config.getoption("--mutate-pristine")),
+            config.getoption("--mutate-unknown"),
         )
     else:
         raise pytest.UsageError(
