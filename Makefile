@@ -85,7 +85,8 @@ seeds: $(STAMP)
 #   make mutate MUTATE_MODULES="reference/bellman.py reference/exploration.py" MUTATE_SAMPLE=30
 # Variables: MUTATE_MODULES, MUTATE_SUITES (theorems tests), MUTATE_SAMPLE (a count or a
 # fraction per module), MUTATE_SEED, MUTATE_EXAMPLES, MUTATE_TIME_LIMIT, MUTATE_AFTER_THEOREMS
-# (1: the tests run only what the theorems left alive), MUTATE_JOBS (modules run at once, e.g. 2);
+# (1: the tests run only what the theorems left alive), MUTATE_SKIP_EQUIVALENTS (1: nor the
+# listed equivalents, which the tests then do not check), MUTATE_JOBS (modules run at once);
 # MUTATE_ARGS=--resume goes on with an interrupted run ("--resume --recheck-survivors": only
 # what survived runs again). The report: build/mutate/report.md (see tools/mutate).
 MUTATE_ARGS ?=
@@ -94,6 +95,7 @@ mutate: $(STAMP)
 	MUTATE_MODULES="$(MUTATE_MODULES)" MUTATE_SUITES="$(MUTATE_SUITES)" MUTATE_SAMPLE="$(MUTATE_SAMPLE)" \
 	MUTATE_SEED="$(MUTATE_SEED)" MUTATE_EXAMPLES="$(MUTATE_EXAMPLES)" MUTATE_TIME_LIMIT="$(MUTATE_TIME_LIMIT)" \
 	MUTATE_AFTER_THEOREMS="$(MUTATE_AFTER_THEOREMS)" MUTATE_JOBS="$(MUTATE_JOBS)" \
+	MUTATE_SKIP_EQUIVALENTS="$(MUTATE_SKIP_EQUIVALENTS)" \
 	$(BIN)/python -m tools.mutate $(MUTATE_ARGS)
 
 lint: $(STAMP)

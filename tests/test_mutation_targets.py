@@ -225,6 +225,13 @@ def test_check_plus_tests_counts_what_each_suite_killed() -> None:
     (line,) = driver.check_plus_tests([theorems, tests])
     assert "the theorems killed 2, the tests 1 more, and 1 survive both" in line
     assert "kill 3/4 = 75.0%" in line
+    # a resumed session: the tests killed 1 (and 0 survived) before new theorems killed
+    # them too; each counts once, as the theorems'
+    before = dataclasses.replace(
+        tests, mutants=[mutant("killed", 0), mutant("survived", 1), *tests.mutants[2:]]
+    )
+    (line,) = driver.check_plus_tests([theorems, before])
+    assert "the theorems killed 2, the tests 1 more, and 1 survive both" in line
     # a module whose tests session did not run (a failing baseline) is left out entirely
     other = dataclasses.replace(theorems, module="reference/y.py")
     failed = driver.SessionResult("tests", "reference/y.py", note="the baseline fails")

@@ -57,6 +57,11 @@ Options (``make mutate`` passes the ``MUTATE_*`` variables of the same names)::
                                           recorded (an interrupted module's pending mutants apart)
   --after-theorems     MUTATE_AFTER_THEOREMS  the tests run only the mutants the theorems did
                                           not kill, and the report adds what both kill together
+  --skip-equivalents   MUTATE_SKIP_EQUIVALENTS  with --after-theorems: nor those the listing of
+                                          equivalents names (each would run every test that sees
+                                          it, to survive); then the tests do not check the listing,
+                                          which they otherwise do: a listed mutant a test kills is
+                                          reported, to be taken off the list
 """
 
 from __future__ import annotations
@@ -64,6 +69,7 @@ from __future__ import annotations
 import argparse
 import ast
 import contextlib
+import copy
 import json
 import os
 import queue
@@ -415,9 +421,15 @@ def run_session(
                     )
     with use_db(str(session), WorkDB.Mode.open) as db:
         todo = len(db.pending_work_items)
+    took = (
+        f"the baseline took {result.baseline_seconds:.1f} s"
+        if not reuse
+        else "the baseline's record is reused (it took "
+        f"{result.baseline_seconds:.1f} s, the tests added since included)"
+    )
     print(
-        f"[{suite}] {module}: {todo} mutants to run, the baseline took {result.baseline_seconds:.1f} s "
-        f"(about {todo * (result.baseline_seconds + 1) / 60:.0f} min if each took as long)",
+        f"[{suite}] {module}: {todo} mutants to run, {took} (about "
+        f"{todo * (result.baseline_seconds + 1) / 60:.0f} min if each took as long)",
         flush=True,
     )
     start = time.perf_counter()
@@ -658,6 +670,13 @@ def report(
         ]
         if suite == "tests" and args.after_theorems:
             lines += ["", *check_plus_tests(results)]
+            unchecked = sum(r.count(EQUIVALENT_NOT_RUN) for r in rows)
+            if unchecked:
+                lines += [
+                    "",
+                    f"{unchecked} mutants the listing of equivalents names were not run by the "
+                    "tests (`--skip-equivalents`): the tests did not check that listing.",
+                ]
         if suite == "theorems":
             # the algorithm: outside input checks, in code the theorems call
             core = [
@@ -753,9 +772,22 @@ def check_plus_tests(results: list[SessionResult]) -> list[str]:
     for r in results:
         if r.suite != "tests" or r.note or r.module not in theorems:
             continue  # not a tests session, or one that did not run
-        by_theorems += theorems[r.module].count("killed")
-        by_tests += r.count("killed")
-        alive += r.count("survived")
+        # a mutant the tests killed before a resumed run's new theorems killed it too is
+        # the theorems' (counted once)
+        killed = {
+            (m.operator_name, m.occurrence)
+            for m in theorems[r.module].mutants
+            if m.outcome == "killed"
+        }
+        by_theorems += len(killed)
+        by_tests += sum(
+            m.outcome == "killed" and (m.operator_name, m.occurrence) not in killed
+            for m in r.mutants
+        )
+        alive += sum(
+            m.outcome == "survived" and (m.operator_name, m.occurrence) not in killed
+            for m in r.mutants
+        )
     judged = by_theorems + by_tests + alive
     rate = f" = {100 * (by_theorems + by_tests) / judged:.1f}%" if judged else ""
     return [
@@ -786,18 +818,20 @@ def run_module(
         result = run_session(suite, module, tree, env, args, only, server, listed)
         results.append(result)
         if suite == "theorems" and not result.note:
-            # survivors listed as equivalent are not the tests' to kill: not run there
-            mark_equivalents([result], load_equivalents())
-            listed = {
-                (m.operator_name, m.occurrence)
-                for m in result.mutants
-                if m.outcome == "equivalent"
-            }
             survivors = {
                 (m.operator_name, m.occurrence)
                 for m in result.mutants
                 if m.outcome in ("survived", "error")
             }
+            if args.skip_equivalents:  # the listed ones are not the tests' to kill
+                listing = copy.deepcopy(result)
+                mark_equivalents([listing], load_equivalents())
+                listed = {
+                    (m.operator_name, m.occurrence)
+                    for m in listing.mutants
+                    if m.outcome == "equivalent"
+                }
+                survivors -= listed
     return results
 
 
@@ -884,6 +918,11 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
         "--after-theorems",
         action="store_true",
         default=bool(env("MUTATE_AFTER_THEOREMS")),
+    )
+    parser.add_argument(
+        "--skip-equivalents",
+        action="store_true",
+        default=bool(env("MUTATE_SKIP_EQUIVALENTS")),
     )
     args = parser.parse_args(argv)
     known = reference_modules()
