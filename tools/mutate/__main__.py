@@ -50,7 +50,9 @@ Options (``make mutate`` passes the ``MUTATE_*`` variables of the same names)::
                                           only those that call the mutated function (to compare)
   --out DIR                               sessions, configs and reports (default build/mutate)
   --resume                                go on with the sessions of an interrupted run (of
-                                          the same source: mutants are positions in it)
+                                          the same source: mutants are positions in it); the
+                                          tests suite reuses its recorded baseline, and runs the
+                                          tests added since for every mutant
   --recheck-survivors                     with --resume: run again only what survived (or
                                           failed to run), after new theorems or tests
   --report-only                           run nothing: the report of what the sessions in --out
@@ -336,6 +338,7 @@ def run_session(
         and suite == "tests"
         and args.select
         and calls.is_file()
+        and calls.with_suffix(".durations.json").is_file()  # older records lack it
         and pristine.is_file()
         and pristine.read_bytes() == (tree / module).read_bytes()
     )
