@@ -239,6 +239,35 @@ def test_check_plus_tests_counts_what_each_suite_killed() -> None:
     assert "kill 3/4 = 75.0%" in line
 
 
+def test_the_report_says_when_the_tests_did_not_check_the_listing() -> None:
+    """--skip-equivalents: the listed mutants the tests did not run count as equivalent in
+    the table, and the report says the tests did not check the listing."""
+    import argparse
+
+    def mutant(outcome: str, occurrence: int) -> driver.Mutant:
+        return driver.Mutant("reference/x.py", "Op", occurrence, 1, None, outcome)
+
+    theorems = driver.SessionResult(
+        "theorems", "reference/x.py", [mutant("killed", 0), mutant("survived", 1)]
+    )
+    tests = driver.SessionResult(
+        "tests",
+        "reference/x.py",
+        [mutant(driver.KILLED_BY_THEOREMS, 0), mutant(driver.EQUIVALENT_NOT_RUN, 1)],
+    )
+    args = argparse.Namespace(
+        examples=20, time_limit=10.0, sample=None, seed=0, suites=["theorems", "tests"]
+    )
+    args.after_theorems = True
+    text = driver.report([theorems, tests], [], args)
+    assert "| reference/x.py | 2 | 0 | 0 | 0 | 0 | 0 | 1 | - | - |" in text, text
+    assert (
+        "1 mutants the listing of equivalents names were not run by the tests" in text
+    )
+    tests.mutants[1] = mutant("killed", 1)
+    assert "not run by the tests" not in driver.report([theorems, tests], [], args)
+
+
 def test_a_mutant_runs_only_the_theorems_that_call_its_function() -> None:
     """Each mutant runs the theorems whose unmutated run called the function it is in, or
     one defined inside it; a change outside every function, or in one the import calls,
