@@ -44,13 +44,8 @@ browser:
 	  fi; }
 
 # The tests that read the built book share one build: --dist loadgroup sends them to one worker.
-# The two workers, the book's kernels and the graders' sandboxes already fill both cores, so
-# each process computes on one thread: BLAS and XLA threads of their own would only wait on
-# one another (the same results: a run's numbers do not depend on these thread counts).
-TEST_THREADS := OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
-  XLA_FLAGS="--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 test: $(STAMP) $(MATHJAX) browser
-	$(TEST_THREADS) $(BIN)/python -m pytest -n 2 --dist loadgroup $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -n 2 --dist loadgroup $(PYTEST_ARGS)
 
 # Planning-at-scale benchmark (several minutes; not part of `make test`).
 bench: $(STAMP)
