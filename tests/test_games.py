@@ -96,13 +96,13 @@ def test_a_one_hot_entry_must_be_exactly_one() -> None:
 
 
 def test_games_are_frozen_and_fix_their_number_of_players() -> None:
-    P = np.ones((1, 1, 1))
+    mdp = TabularMDP(np.ones((1, 1, 1)), np.zeros((1, 1)), 0.9)
     games = [
         (TicTacToe(), 2),
         (ConnectFour(), 2),
         (Nim((1, 2)), 2),
         (TreeGame([[1, 0], [0.5]]), 2),
-        (MDPGame(TabularMDP(P, np.zeros((1, 1)), 0.9), 0, 2), 1),
+        (MDPGame(mdp, 0, 2), 1),
     ]
     for game, n in games:
         assert game.n_players == n, type(game).__name__
@@ -113,7 +113,7 @@ def test_games_are_frozen_and_fix_their_number_of_players() -> None:
         lambda: TicTacToe(n_players=3),  # type: ignore[call-arg]
         lambda: ConnectFour(n_players=1),  # type: ignore[call-arg]
         lambda: Nim((1,), n_players=3),  # type: ignore[call-arg]
-        lambda: MDPGame(TabularMDP(P, np.zeros((1, 1)), 0.9), 0, 2, n_players=2),  # type: ignore[call-arg]
+        lambda: MDPGame(mdp, 0, 2, n_players=2),  # type: ignore[call-arg]
     ):
         with pytest.raises(TypeError, match="n_players"):
             make()

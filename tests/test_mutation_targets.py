@@ -195,31 +195,33 @@ def test_input_check_lines_are_the_refusals_only() -> None:
     assert input_check_lines(source) == {2, 3, 4, 6, 7, 8}
 
 
+def _mutant(outcome: str, occurrence: int) -> driver.Mutant:
+    """Mutant ``occurrence`` of one operator in a module x, with that outcome."""
+    return driver.Mutant("reference/x.py", "Op", occurrence, 1, None, outcome)
+
+
 def test_check_plus_tests_counts_what_each_suite_killed() -> None:
     """--after-theorems: the tests ran only the theorems' survivors, and the report adds the
     two suites' kills over the non-equivalent mutants of the modules both judge."""
-
-    def mutant(outcome: str, occurrence: int) -> driver.Mutant:
-        return driver.Mutant("reference/x.py", "Op", occurrence, 1, None, outcome)
 
     theorems = driver.SessionResult(
         "theorems",
         "reference/x.py",
         [
-            mutant("killed", 0),
-            mutant("killed", 1),
-            mutant("survived", 2),
-            mutant("survived", 3),
+            _mutant("killed", 0),
+            _mutant("killed", 1),
+            _mutant("survived", 2),
+            _mutant("survived", 3),
         ],
     )
     tests = driver.SessionResult(
         "tests",
         "reference/x.py",
         [
-            mutant(driver.KILLED_BY_THEOREMS, 0),
-            mutant(driver.KILLED_BY_THEOREMS, 1),
-            mutant("killed", 2),
-            mutant("survived", 3),
+            _mutant(driver.KILLED_BY_THEOREMS, 0),
+            _mutant(driver.KILLED_BY_THEOREMS, 1),
+            _mutant("killed", 2),
+            _mutant("survived", 3),
         ],
     )
     (line,) = driver.check_plus_tests([theorems, tests])
@@ -228,7 +230,8 @@ def test_check_plus_tests_counts_what_each_suite_killed() -> None:
     # a resumed session: the tests killed 1 (and 0 survived) before new theorems killed
     # them too; each counts once, as the theorems'
     before = dataclasses.replace(
-        tests, mutants=[mutant("killed", 0), mutant("survived", 1), *tests.mutants[2:]]
+        tests,
+        mutants=[_mutant("killed", 0), _mutant("survived", 1), *tests.mutants[2:]],
     )
     (line,) = driver.check_plus_tests([theorems, before])
     assert "the theorems killed 2, the tests 1 more, and 1 survive both" in line
@@ -244,16 +247,13 @@ def test_the_report_says_when_the_tests_did_not_check_the_listing() -> None:
     the table, and the report says the tests did not check the listing."""
     import argparse
 
-    def mutant(outcome: str, occurrence: int) -> driver.Mutant:
-        return driver.Mutant("reference/x.py", "Op", occurrence, 1, None, outcome)
-
     theorems = driver.SessionResult(
-        "theorems", "reference/x.py", [mutant("killed", 0), mutant("survived", 1)]
+        "theorems", "reference/x.py", [_mutant("killed", 0), _mutant("survived", 1)]
     )
     tests = driver.SessionResult(
         "tests",
         "reference/x.py",
-        [mutant(driver.KILLED_BY_THEOREMS, 0), mutant(driver.EQUIVALENT_NOT_RUN, 1)],
+        [_mutant(driver.KILLED_BY_THEOREMS, 0), _mutant(driver.EQUIVALENT_NOT_RUN, 1)],
     )
     args = argparse.Namespace(
         examples=20, time_limit=10.0, sample=None, seed=0, suites=["theorems", "tests"]
@@ -264,7 +264,7 @@ def test_the_report_says_when_the_tests_did_not_check_the_listing() -> None:
     assert (
         "1 mutants the listing of equivalents names were not run by the tests" in text
     )
-    tests.mutants[1] = mutant("killed", 1)
+    tests.mutants[1] = _mutant("killed", 1)
     assert "not run by the tests" not in driver.report([theorems, tests], [], args)
 
 
@@ -535,7 +535,7 @@ def test_the_tests_selection_keeps_the_callers_and_the_signatures_test(
     assert "PASSED tests/test_f.py::test_f" in out and "test_g.py" not in out, out
 
 
-def test_a_test_added_after_the_record_runs_for_every_mutant(tmp_path: Path) -> None:
+def test_a_test_added_after_the_record_runs_for_every__mutant(tmp_path: Path) -> None:
     """A resumed session reuses its record: a test it does not know (added since) runs for
     every mutant, and ``--mutate-unknown`` (the resumed baseline) runs only such tests."""
     source = (

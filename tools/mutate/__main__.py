@@ -71,7 +71,6 @@ from __future__ import annotations
 import argparse
 import ast
 import contextlib
-import copy
 import json
 import os
 import queue
@@ -83,12 +82,14 @@ import sys
 import tempfile
 import time
 from collections.abc import Iterator
+from collections.abc import Set as AbstractSet
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 from .forkserver import third_party_modules
+from .pytest_calls import durations_path
 from .targets import ROOT, pytest_targets, reference_modules, theorems_for
 
 try:
@@ -273,7 +274,7 @@ def run_session(
     args: argparse.Namespace,
     only: set[tuple[str, int]] | None = None,
     server: Path | None = None,
-    equivalent: set[tuple[str, int]] | frozenset[tuple[str, int]] = frozenset(),
+    equivalent: AbstractSet[tuple[str, int]] = frozenset(),
 ) -> SessionResult:
     """Init, filter, sample and execute the cosmic-ray session of one module and suite.
 
@@ -338,7 +339,7 @@ def run_session(
         and suite == "tests"
         and args.select
         and calls.is_file()
-        and calls.with_suffix(".durations.json").is_file()  # older records lack it
+        and durations_path(calls).is_file()  # older records lack it
         and pristine.is_file()
         and pristine.read_bytes() == (tree / module).read_bytes()
     )
@@ -360,7 +361,7 @@ def run_session(
     result.baseline_seconds = time.perf_counter() - start
     if reuse:  # the first baseline's time, for the limit per mutant
         result.baseline_seconds += sum(
-            json.loads(calls.with_suffix(".durations.json").read_text()).values()
+            json.loads(durations_path(calls).read_text()).values()
         )
     if done.returncode != 0:
         result.note = f"the unmutated baseline fails, so its mutants say nothing:\n{done.stdout[-2000:]}"
@@ -827,11 +828,11 @@ def run_module(
                 if m.outcome in ("survived", "error")
             }
             if args.skip_equivalents:  # the listed ones are not the tests' to kill
-                listing = copy.deepcopy(result)
-                mark_equivalents([listing], load_equivalents())
+                # (main marks every session again: marking twice changes nothing)
+                mark_equivalents([result], load_equivalents())
                 listed = {
                     (m.operator_name, m.occurrence)
-                    for m in listing.mutants
+                    for m in result.mutants
                     if m.outcome == "equivalent"
                 }
                 survivors -= listed

@@ -196,9 +196,9 @@ class _Selector:
         self, config: pytest.Config, items: list[pytest.Item]
     ) -> None:
         known = set(self.seconds) | {k for k in self.calls if "::" in k}
-        unknown = [i for i in items if i.nodeid not in known]
+        unknown = {i.nodeid for i in items} - known
         if self.unknown_only:
-            self._keep(config, items, unknown)
+            self._keep(config, items, [i for i in items if i.nodeid in unknown])
             return
         before = self.pristine.read_text(encoding="utf-8")
         after = self.module.read_text(encoding="utf-8")
@@ -237,7 +237,9 @@ class _Selector:
         keep = [
             i
             for i in items
-            if i.nodeid in seeing or _file(i.nodeid) in whole_files or i in unknown
+            if i.nodeid in seeing
+            or _file(i.nodeid) in whole_files
+            or i.nodeid in unknown
         ]
         self._limit(config, keep)
         self._keep(config, items, keep)
